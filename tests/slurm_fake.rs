@@ -258,15 +258,21 @@ fn a_corrupt_frame_fails_its_item_alone_and_names_node_frame_and_log() {
 fn a_rerun_resubmits_only_the_failed_item_and_then_matches_local() {
     let f = Farm::new(40);
     ok(&f.local());
-    let o = f.slurm("out", &[], &[("INKGRAPH_TEST_FAIL_ITEM", "m1:2".into())]);
+    let w = dying_worker(&f.dir, "dying-worker.sh", "m1", 2);
+    std::fs::write(f.path("dying.ron"), format!("(worker: {:?})", w)).unwrap();
+    let o = f.slurm("out", &["--slurm-config", "dying.ron"], &[]);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        err.contains("node `m1`")
-            && err.contains("item 2 (frames 32..40)")
-            && err.contains("item-2.log"),
-        "{err}"
-    );
+    let line = err
+        .lines()
+        .find(|l| l.contains("node `m1`") && l.contains("item 2 (frames 32..40)"))
+        .unwrap_or_else(|| panic!("{err}"));
+    assert!(line.contains("without recording a result"), "{line}");
+    let log = line.rsplit("log: ").next().unwrap().trim();
+    assert!(log.ends_with("item-2.log"), "{line}");
+    assert!(std::fs::read_to_string(log)
+        .unwrap()
+        .contains("killed on purpose"));
     let n = f.submissions().len();
     let o = f.slurm("out", &[], &[]);
     ok(&o);

@@ -32,7 +32,6 @@ fn ink_timed(dir: &Path, args: &[&str], env: &[(&str, &str)], limit: Duration) -
     let mut c = Command::new(bin());
     c.current_dir(dir)
         .args(args)
-        .env_remove("INKGRAPH_TEST_FAIL_ITEM")
         .stdout(Stdio::piped())
         .stderr(Stdio::piped());
     for (k, v) in env {
@@ -112,28 +111,28 @@ fn real_slurm_matches_local_isolates_a_failed_item_and_resumes_it() {
     );
     assert!(o.status.success(), "{}", text(&o));
     let limit = Duration::from_secs(240);
-    let run = |out: &str, env: &[(&str, &str)]| {
-        ink_timed(
-            dir,
-            &[
-                "run",
-                "g.ron",
-                "--cache-dir",
-                "shared",
-                "--out",
-                out,
-                "--dispatch",
-                "slurm",
-                "--poll-ms",
-                "300",
-            ],
-            env,
-            limit,
-        )
+    let run = |out: &str, extra: &[&str]| {
+        let mut args = vec![
+            "run",
+            "g.ron",
+            "--cache-dir",
+            "shared",
+            "--out",
+            out,
+            "--dispatch",
+            "slurm",
+            "--poll-ms",
+            "300",
+        ];
+        args.extend_from_slice(extra);
+        ink_timed(dir, &args, &[], limit)
     };
 
-    // 1. Item 1 of `m1` fails (test hook, passed to the job by sbatch's default --export=ALL).
-    let (o, secs) = run("out", &[("INKGRAPH_TEST_FAIL_ITEM", "m1:1")]);
+    // 1. Item 1 of `m1` dies without a result (its worker exits 137, as an
+    //    out-of-memory kill does; the other items run the real worker).
+    let w = dying_worker(dir, "dying-worker.sh", "m1", 1);
+    std::fs::write(dir.join("dying.ron"), format!("(worker: {:?})", w)).unwrap();
+    let (o, secs) = run("out", &["--slurm-config", "dying.ron"]);
     eprintln!("real Slurm, 11 items with one failure: {secs:.1} s");
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     let err = String::from_utf8_lossy(&o.stderr);
@@ -141,11 +140,12 @@ fn real_slurm_matches_local_isolates_a_failed_item_and_resumes_it() {
         .lines()
         .find(|l| l.contains("node `m1`") && l.contains("item 1 (frames 16..32)"))
         .unwrap_or_else(|| panic!("{err}"));
+    assert!(line.contains("without recording a result"), "{line}");
     let log = line.rsplit("log: ").next().unwrap().trim();
     assert!(
         std::fs::read_to_string(log)
             .unwrap()
-            .contains("INKGRAPH_TEST_FAIL_ITEM"),
+            .contains("killed on purpose"),
         "{log}"
     );
     let dry = ink(

@@ -13,7 +13,7 @@ use inkgraph_graph::doc::DocLimits;
 use inkgraph_graph::plan::{Plan, PlanCtx};
 use inkgraph_graph::session;
 use inkgraph_graph::store::Store;
-use inkgraph_graph::{Engine, Registry, RunOptions};
+use inkgraph_graph::{Engine, PortIx, PortRef, Registry, RunOptions};
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
 pub enum Which {
@@ -163,7 +163,7 @@ fn parallel(reg: &Registry, a: &BenchArgs, tmp: &Path) -> Result<()> {
     let mem = Arc::new(Store::in_memory(1 << 30));
     let plan = load_plan(reg, &path, &mem)?;
     let e = Engine::new(Arc::new(reg.clone()), mem);
-    let m = plan.graph.index_of("median").unwrap();
+    let m = plan.index_of("median").unwrap();
     let first = e.run(
         &plan,
         &RunOptions {
@@ -171,7 +171,7 @@ fn parallel(reg: &Registry, a: &BenchArgs, tmp: &Path) -> Result<()> {
             ..Default::default()
         },
     );
-    let reference = first.port_ids[&(m, 0)];
+    let reference = first.port_ids[&PortRef::new(m, PortIx::new(0))];
     let mut times = [vec![], vec![]];
     for _ in 0..a.reps {
         for (k, threads) in [1usize, 2].iter().enumerate() {
@@ -185,7 +185,7 @@ fn parallel(reg: &Registry, a: &BenchArgs, tmp: &Path) -> Result<()> {
                 },
             );
             times[k].push(t.elapsed().as_secs_f64());
-            if out.port_ids[&(m, 0)] != reference {
+            if out.port_ids[&PortRef::new(m, PortIx::new(0))] != reference {
                 bail!("frames.median output differs at {threads} threads");
             }
         }

@@ -8,7 +8,7 @@ use inkgraph_graph::doc::DocLimits;
 use inkgraph_graph::plan::{Plan, PlanCtx};
 use inkgraph_graph::session::{self, Loaded, Variant};
 use inkgraph_graph::store::Store;
-use inkgraph_graph::{Engine, Registry};
+use inkgraph_graph::{Engine, FrameRange, Registry};
 
 use crate::GraphArgs;
 
@@ -36,7 +36,7 @@ pub fn engine(reg: &Registry, g: &GraphArgs) -> Result<Engine> {
 }
 
 /// `A..B` → (A, B).
-pub fn parse_frames(s: &str) -> Result<(usize, usize)> {
+pub fn parse_frames(s: &str) -> Result<FrameRange> {
     let Some((a, b)) = s.split_once("..") else {
         bail!("--frames `{s}`: expected A..B, e.g. 0..100")
     };
@@ -48,10 +48,8 @@ pub fn parse_frames(s: &str) -> Result<(usize, usize)> {
         .trim()
         .parse()
         .with_context(|| format!("--frames `{s}`: bad end"))?;
-    if b <= a {
-        bail!("--frames `{s}`: the end must be after the start");
-    }
-    Ok((a, b))
+    FrameRange::new(a, b)
+        .with_context(|| format!("--frames `{s}`: the end must be after the start"))
 }
 
 /// Load and validate; on failure print every problem and return the exit code.
@@ -84,10 +82,10 @@ pub fn load(
 
 pub fn plan(v: &Variant, g: &GraphArgs, engine: &Engine) -> Result<Plan> {
     let frames = g.frames.as_deref().map(parse_frames).transpose()?;
-    if let Some((a, b)) = frames {
+    if let Some(r) = frames {
         if !v.graph.nodes.iter().any(|n| n.op.spec().uses_frame_range) {
             eprintln!(
-                "warning: --frames {a}..{b} has no effect: no node of this graph reads frames from files (io.load_frames does); set a generator's `frames` param instead"
+                "warning: --frames {r} has no effect: no node of this graph reads frames from files (io.load_frames does); set a generator's `frames` param instead"
             );
         }
     }

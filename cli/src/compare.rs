@@ -70,12 +70,12 @@ fn run_graph(
         out.nodes.len() - ran
     );
     let mut vals = Vec::new();
-    for (name, n, p) in &plan.graph.outputs {
-        let id = out.port_ids[&(*n, *p)];
+    for o in plan.outputs() {
+        let id = out.port_ids[&o.src];
         vals.push((
-            name.clone(),
+            o.name.clone(),
             out.values
-                .get(&(*n, *p))
+                .get(&o.src)
                 .cloned()
                 .map_or_else(|| engine.load(&id), Ok)?,
         ));

@@ -5,13 +5,13 @@ use std::sync::Arc;
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
-use inkgraph_farm::worker::{run_item, ItemJob};
+use inkgraph_farm::worker::{run_item, ItemJob, NoFaults};
 use inkgraph_farm::{JobSource, Manifest, SlurmConfig, SlurmDispatcher};
 use inkgraph_graph::dispatch::{Dispatcher, LocalDispatcher};
 use inkgraph_graph::plan::{Plan, PlanCtx};
 use inkgraph_graph::session::Variant;
 use inkgraph_graph::store::{item_key, ItemRecord};
-use inkgraph_graph::{Engine, Registry};
+use inkgraph_graph::{Engine, FrameRange, Registry};
 
 use crate::common;
 use crate::GraphArgs;
@@ -201,7 +201,7 @@ pub fn worker(reg: &Registry, a: WorkerArgs) -> Result<i32> {
         Plan::new(
             v.graph,
             PlanCtx {
-                frames: m.frames,
+                frames: m.frames.and_then(|(a, b)| FrameRange::new(a, b)),
                 run_nonce: m.run_nonce,
             },
             &engine.store,
@@ -214,6 +214,7 @@ pub fn worker(reg: &Registry, a: WorkerArgs) -> Result<i32> {
         item,
         log: a.log.as_deref(),
         threads,
+        faults: &NoFaults,
     };
     let res = match plan {
         Ok(plan) => run_item(&engine, &plan, &job),

@@ -8,7 +8,7 @@ use inkgraph_graph::doc::DocLimits;
 use inkgraph_graph::plan::expand_files;
 use inkgraph_graph::session;
 use inkgraph_graph::store::RecordKind;
-use inkgraph_graph::{Registry, RunOptions};
+use inkgraph_graph::{NodeIx, Registry, RunOptions};
 
 use crate::common::{self, EXIT_INVALID};
 use crate::GraphArgs;
@@ -209,22 +209,23 @@ pub fn dot(reg: &Registry, path: &Path, g: &GraphArgs) -> Result<i32> {
     }
     for n in &gr.nodes {
         for (pi, port) in n.inputs.iter().enumerate() {
-            for (s, o) in port {
-                let src = &gr.nodes[*s];
+            for s in port {
+                let src = gr.node(s.node);
                 println!(
                     "  \"{}\" -> \"{}\" [label=\"{}→{}\"];",
                     src.id,
                     n.id,
-                    src.op.spec().outputs[*o].name,
+                    src.op.spec().outputs[s.port.index()].name,
                     n.op.spec().inputs[pi].name
                 );
             }
         }
     }
-    for (name, n, _) in &gr.outputs {
+    for o in &gr.outputs {
         println!(
             "  \"out:{name}\" [shape=note, label=\"{name}\"];\n  \"{}\" -> \"out:{name}\";",
-            gr.nodes[*n].id
+            gr.node(o.src.node).id,
+            name = o.name
         );
     }
     println!("}}");
@@ -241,7 +242,7 @@ pub fn diff(reg: &Registry, a: &Path, b: &Path, g: &GraphArgs) -> Result<i32> {
         common::plan(&va[0], g, &engine)?,
         common::plan(&vb[0], g, &engine)?,
     );
-    let (ga, gb) = (&pa.graph, &pb.graph);
+    let (ga, gb) = (pa.graph(), pb.graph());
     println!("--- {}\n+++ {}", a.display(), b.display());
     for n in &ga.nodes {
         if gb.index_of(&n.id).is_none() {
@@ -249,7 +250,7 @@ pub fn diff(reg: &Registry, a: &Path, b: &Path, g: &GraphArgs) -> Result<i32> {
         }
     }
     for n in &gb.nodes {
-        match ga.index_of(&n.id).map(|i| &ga.nodes[i]) {
+        match ga.index_of(&n.id).map(|i| ga.node(i)) {
             None => println!("+ node {} ({})", n.id, n.op.spec().name),
             Some(o) => {
                 if o.op.spec().name != n.op.spec().name {
@@ -277,12 +278,12 @@ pub fn diff(reg: &Registry, a: &Path, b: &Path, g: &GraphArgs) -> Result<i32> {
             }
         }
     }
-    let ka: HashSet<_> = pa.plan_keys.iter().collect();
+    let ka: HashSet<_> = pa.plan_keys().iter().collect();
     let goals = pb.output_nodes();
     let need = pb.upstream_of(&goals);
     let rerun: Vec<_> = need
         .iter()
-        .filter(|&&i| !ka.contains(&pb.plan_keys[i]))
+        .filter(|&&i| !ka.contains(&pb.plan_key(i)))
         .collect();
     // What a run of B would execute: a node below a cached one is not even
     // looked at, so "not a hit in the dry run" is not "will run".
@@ -322,30 +323,31 @@ pub fn explain(reg: &Registry, path: &Path, node: &str, g: &GraphArgs) -> Result
     };
     let engine = common::engine(reg, g)?;
     let plan = common::plan(&variants[0], g, &engine)?;
-    let Some(i) = plan.graph.index_of(node) else {
+    let Some(i) = plan.index_of(node) else {
         eprintln!("error: no node `{node}` in {}", path.display());
         return Ok(EXIT_INVALID);
     };
-    let n = &plan.graph.nodes[i];
+    let n = plan.node(i);
     let spec = n.op.spec();
     println!(
         "node `{}`: op {} version {} ({:?})",
         n.id, spec.name, spec.version, spec.purity
     );
-    println!("plan key {}", plan.plan_keys[i]);
+    println!("plan key {}", plan.plan_key(i));
     println!("params (after defaults; these enter the key):");
     for (k, v) in &n.params {
-        let file = plan.file_hashes[i]
+        let file = plan
+            .file_hashes(i)
             .iter()
             .find(|(p, _)| p == k)
             .map(|(_, h)| format!("  [file content {}]", h.short()))
             .unwrap_or_default();
         println!("  {k} = {v}{file}");
     }
-    let rec = |j: usize| {
+    let rec = |j: NodeIx| {
         engine
             .store
-            .get_record(RecordKind::Plan, &plan.plan_keys[j])
+            .get_record(RecordKind::Plan, &plan.plan_key(j))
             .filter(|r| engine.store.record_complete(r))
     };
     if !n.inputs.is_empty() {
@@ -353,9 +355,9 @@ pub fn explain(reg: &Registry, path: &Path, node: &str, g: &GraphArgs) -> Result
     }
     let mut stale = Vec::new();
     for (pi, port) in n.inputs.iter().enumerate() {
-        for (s, o) in port {
-            let src = &plan.graph.nodes[*s];
-            let hit = rec(*s).is_some();
+        for s in port {
+            let src = plan.node(s.node);
+            let hit = rec(s.node).is_some();
             if !hit {
                 stale.push(src.id.clone());
             }
@@ -363,8 +365,8 @@ pub fn explain(reg: &Registry, path: &Path, node: &str, g: &GraphArgs) -> Result
                 "  {} <- {}.{} (plan key {}, {})",
                 spec.inputs[pi].name,
                 src.id,
-                src.op.spec().outputs[*o].name,
-                plan.plan_keys[*s].short(),
+                src.op.spec().outputs[s.port.index()].name,
+                plan.plan_key(s.node).short(),
                 if hit { "cached" } else { "not cached" }
             );
         }

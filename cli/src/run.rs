@@ -13,7 +13,8 @@ use inkgraph_graph::export::export;
 use inkgraph_graph::plan::Plan;
 use inkgraph_graph::report::{write_report, write_thumbs, OutputReport, RunReport};
 use inkgraph_graph::session::variant_dir;
-use inkgraph_graph::{Engine, Limits, Registry, RunOptions, Value};
+use inkgraph_graph::validate::NamedOutput;
+use inkgraph_graph::{Engine, Limits, PortIx, PortRef, Registry, RunOptions, Value};
 
 use crate::common;
 use crate::{GraphArgs, LimitArgs};
@@ -90,8 +91,7 @@ pub fn run(reg: &Registry, a: RunArgs) -> Result<i32> {
     for v in &variants {
         let plan = common::plan(v, &a.g, &engine)?;
         let idx = |id: &str| {
-            plan.graph
-                .index_of(id)
+            plan.index_of(id)
                 .with_context(|| format!("no node `{id}` in {}", a.graph.display()))
         };
         let force = a.force.iter().map(|f| idx(f)).collect::<Result<Vec<_>>>()?;
@@ -132,13 +132,13 @@ pub fn run(reg: &Registry, a: RunArgs) -> Result<i32> {
         if a.dry_run {
             drop(opts.events.clone());
             for (i, cached) in engine.dry_run(&plan, &opts) {
-                let n = &plan.graph.nodes[i];
+                let n = plan.node(i);
                 println!(
                     "{:<7} {:<24} {:<28} {}",
                     if cached { "cached" } else { "run" },
                     n.id,
                     n.op.spec().name,
-                    plan.plan_keys[i].short()
+                    plan.plan_key(i).short()
                 );
             }
             continue;
@@ -200,13 +200,13 @@ pub fn write_outputs(
     target: bool,
     allow_outside: bool,
 ) -> Result<Vec<OutputReport>> {
-    let mut list: Vec<(String, usize, usize)> = plan.graph.outputs.clone();
+    let mut list: Vec<NamedOutput> = plan.outputs().to_vec();
     if target {
         if let Some(g) = outcome.nodes.last() {
-            let i = plan.graph.index_of(&g.node).unwrap();
-            list.retain(|(_, n, _)| *n == i);
+            let i = plan.index_of(&g.node).unwrap();
+            list.retain(|o| o.src.node == i);
             if list.is_empty() {
-                let ports = &plan.graph.nodes[i].op.spec().outputs;
+                let ports = &plan.node(i).op.spec().outputs;
                 // Node ids are free text: keep the name a plain folder name inside --out.
                 let id: String = g
                     .node
@@ -223,17 +223,20 @@ pub fn write_outputs(
                 let id = id.trim_start_matches('.');
                 let id = if id.is_empty() { "node" } else { id };
                 list = (0..ports.len())
-                    .map(|p| (format!("{id}.{}", ports[p].name), i, p))
+                    .map(|p| NamedOutput {
+                        name: format!("{id}.{}", ports[p].name),
+                        src: PortRef::new(i, PortIx::new(p)),
+                    })
                     .collect();
             }
         }
     }
     let mut reports = Vec::new();
-    for (name, n, p) in list {
-        let Some(id) = outcome.port_ids.get(&(n, p)) else {
+    for NamedOutput { name, src } in list {
+        let Some(id) = outcome.port_ids.get(&src) else {
             continue;
         };
-        let value = match outcome.values.get(&(n, p)) {
+        let value = match outcome.values.get(&src) {
             Some(v) => v.clone(),
             None => engine
                 .load(id)
@@ -279,11 +282,11 @@ pub fn write_outputs(
             Value::Scalar(x) => Some(serde_json::json!(x)),
             _ => None,
         };
-        let node = &plan.graph.nodes[n];
+        let node = plan.node(src.node);
         reports.push(OutputReport {
             name,
             node: node.id.clone(),
-            port: node.op.spec().outputs[p].name.to_string(),
+            port: node.op.spec().outputs[src.port.index()].name.to_string(),
             value_type: value.value_type().to_string(),
             content_id: Some(*id),
             files: files

@@ -3,6 +3,7 @@
 use serde::Serialize;
 
 use crate::hash::Hash32;
+use crate::ix::NodeIx;
 use crate::plan::Plan;
 
 /// How a node's outputs were obtained.
@@ -96,15 +97,15 @@ impl NodeReport {
     /// The one constructor: a node of `plan` with a status and nothing else
     /// (no outputs, no time); [`NodeReport::outputs`] and
     /// [`NodeReport::error`] add the rest.
-    pub fn new(plan: &Plan, i: usize, status: Status) -> NodeReport {
-        let node = &plan.graph.nodes[i];
+    pub fn new(plan: &Plan, i: NodeIx, status: Status) -> NodeReport {
+        let node = plan.node(i);
         NodeReport {
             node: node.id.clone(),
             op: node.op.spec().name.to_string(),
             status,
             ms: 0.0,
             bytes: 0,
-            plan_key: plan.plan_keys[i],
+            plan_key: plan.plan_key(i),
             exec_key: None,
             outputs: vec![],
             error: None,

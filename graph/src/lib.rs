@@ -21,6 +21,7 @@ pub mod events;
 pub mod exec;
 pub mod export;
 pub mod hash;
+pub mod ix;
 pub mod node;
 pub mod params;
 pub mod plan;
@@ -35,6 +36,7 @@ pub mod value;
 pub use events::{Event, NodeReport, Status};
 pub use exec::{Engine, RunOptions, RunOutcome};
 pub use hash::{ContentId, Hash32};
+pub use ix::{FrameRange, NodeIx, PortIx, PortRef};
 pub use node::{
     Inputs, ItemFrames, ItemQuery, Limits, NodeError, Op, OpSpec, PortSpec, Purity, RunCtx, SeqInfo,
 };

@@ -8,6 +8,7 @@ use std::sync::Arc;
 use serde::Serialize;
 use thiserror::Error;
 
+use crate::ix::FrameRange;
 use crate::params::{MissingParam, NodeParams, ParamMap, ParamSpec, Params};
 use crate::store::{Blobs, StoreError};
 use crate::value::{FrameSeq, Image, Mesh, Value, ValueType};
@@ -136,10 +137,10 @@ impl SeqInfo {
     pub fn items(&self) -> usize {
         self.len.div_ceil(self.chunk_frames.max(1) as usize)
     }
-    /// Frames `[from, to)` of item `k`.
-    pub fn item_frames(&self, k: usize) -> (usize, usize) {
+    /// Frames of item `k`.
+    pub fn item_frames(&self, k: usize) -> FrameRange {
         let c = self.chunk_frames as usize;
-        ((k * c).min(self.len), ((k + 1) * c).min(self.len))
+        FrameRange::clamped(k * c, (k + 1) * c, self.len)
     }
 }
 
@@ -149,7 +150,7 @@ pub struct ItemQuery<'a> {
     /// (`None` for non-sequence inputs and sequences not known yet).
     pub inputs: &'a [Vec<Option<SeqInfo>>],
     /// `--frames A..B`, for ops with `uses_frame_range`.
-    pub frames: Option<(usize, usize)>,
+    pub frames: Option<FrameRange>,
     pub limits: Limits,
 }
 
@@ -191,22 +192,22 @@ pub enum NodeError {
 }
 
 impl NodeError {
-    pub fn param(param: &str, message: impl Into<String>) -> NodeError {
+    pub fn param(param: &str, message: impl std::fmt::Display) -> NodeError {
         NodeError::Param {
             param: param.to_string(),
-            message: message.into(),
+            message: message.to_string(),
         }
     }
-    pub fn input(port: &str, message: impl Into<String>) -> NodeError {
+    pub fn input(port: &str, message: impl std::fmt::Display) -> NodeError {
         NodeError::Input {
             port: port.to_string(),
-            message: message.into(),
+            message: message.to_string(),
         }
     }
-    pub fn file(path: &std::path::Path, message: impl Into<String>) -> NodeError {
+    pub fn file(path: &std::path::Path, message: impl std::fmt::Display) -> NodeError {
         NodeError::File {
             path: path.display().to_string(),
-            message: message.into(),
+            message: message.to_string(),
         }
     }
     pub fn other(m: impl Into<String>) -> NodeError {
@@ -279,7 +280,7 @@ pub struct RunCtx<'a> {
     pub cancel: &'a AtomicBool,
     pub progress: &'a (dyn Fn(u64, u64) + Sync),
     /// `--frames A..B`, for ops with `uses_frame_range`.
-    pub frames: Option<(usize, usize)>,
+    pub frames: Option<FrameRange>,
     pub limits: Limits,
     /// Folder of the graph file (relative paths are already resolved).
     pub base_dir: PathBuf,

@@ -13,39 +13,65 @@ use thiserror::Error;
 
 use crate::doc::{Diag, Diags};
 use crate::hash::Hash32;
+use crate::ix::{FrameRange, NodeIx, PortIx};
 use crate::node::Purity;
 use crate::params::{ParamKind, ParamValue};
 use crate::store::Store;
-use crate::validate::ValidGraph;
+use crate::validate::{NamedOutput, ValidGraph, ValidNode};
 
 /// Planning failures (external files), naming node, param and path.
 #[derive(Debug, Error)]
 pub enum PlanError {
-    #[error("node `{node}`, param `{param}`: {message}")]
+    #[error("node `{node}`, param `{param}`: {source}")]
     File {
         node: String,
         param: String,
-        message: String,
+        #[source]
+        source: FileError,
+    },
+}
+
+/// Why an external file (or glob pattern) a path param names cannot be used.
+#[derive(Debug, Error)]
+pub enum FileError {
+    #[error("file not found: {}", .0.display())]
+    NotFound(PathBuf),
+    /// Devices and FIFOs (`/dev/zero`, a named pipe) would be read forever.
+    #[error("{} is not a regular file", .0.display())]
+    NotRegular(PathBuf),
+    #[error("bad pattern `{pattern}`: {source}")]
+    Pattern {
+        pattern: String,
+        #[source]
+        source: glob::PatternError,
+    },
+    #[error("no files match `{0}`")]
+    NoMatch(String),
+    #[error("cannot read {}: {source}", path.display())]
+    Read {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
     },
 }
 
 /// Context that may enter keys.
 #[derive(Debug, Clone, Default)]
 pub struct PlanCtx {
-    pub frames: Option<(usize, usize)>,
+    pub frames: Option<FrameRange>,
     /// Mixed into impure nodes' plan keys so they never hit.
     pub run_nonce: u64,
 }
 
-/// A validated graph with its order and keys.
+/// A validated graph with its order and keys. Read it through its methods.
 pub struct Plan {
-    pub graph: ValidGraph,
+    pub(crate) graph: ValidGraph,
     /// Topological order (document order among independent nodes).
-    pub order: Vec<usize>,
-    pub plan_keys: Vec<Hash32>,
+    pub(crate) order: Vec<NodeIx>,
+    pub(crate) plan_keys: Vec<Hash32>,
     /// Per node: content hashes of the external files its path params name.
-    pub file_hashes: Vec<Vec<(String, Hash32)>>,
-    pub ctx: PlanCtx,
+    pub(crate) file_hashes: Vec<Vec<(String, Hash32)>>,
+    pub(crate) ctx: PlanCtx,
 }
 
 const KEY_SCHEMA: &[u8] = b"inkgraph-key-v1";
@@ -54,47 +80,8 @@ impl Plan {
     /// Compile: order the nodes and compute every plan key.
     pub fn new(graph: ValidGraph, ctx: PlanCtx, store: &Store) -> Result<Plan, PlanError> {
         let n = graph.nodes.len();
-        let mut indeg: Vec<usize> = graph
-            .nodes
-            .iter()
-            .map(|v| v.inputs.iter().flatten().count())
-            .collect();
-        let mut users: Vec<Vec<usize>> = vec![vec![]; n];
-        for (i, v) in graph.nodes.iter().enumerate() {
-            for (src, _) in v.inputs.iter().flatten() {
-                users[*src].push(i);
-            }
-        }
-        // Kahn's algorithm, always taking the lowest document index: deterministic.
-        let mut ready: std::collections::BTreeSet<usize> =
-            (0..n).filter(|&i| indeg[i] == 0).collect();
-        let mut order = Vec::with_capacity(n);
-        while let Some(i) = ready.pop_first() {
-            order.push(i);
-            for &u in &users[i] {
-                indeg[u] -= 1;
-                if indeg[u] == 0 {
-                    ready.insert(u);
-                }
-            }
-        }
-        assert_eq!(order.len(), n, "validated graphs are acyclic");
-        let mut file_hashes = vec![Vec::new(); n];
-        for (i, v) in graph.nodes.iter().enumerate() {
-            for spec in v.op.params() {
-                if spec.kind != ParamKind::Path {
-                    continue;
-                }
-                if let Some(ParamValue::Str(p)) = v.params.get(spec.name) {
-                    let h = hash_path(store, Path::new(p)).map_err(|message| PlanError::File {
-                        node: v.id.clone(),
-                        param: spec.name.to_string(),
-                        message,
-                    })?;
-                    file_hashes[i].push((spec.name.to_string(), h));
-                }
-            }
-        }
+        let order = topological_order(&graph);
+        let file_hashes = external_file_hashes(&graph, store)?;
         let mut plan = Plan {
             graph,
             order,
@@ -104,24 +91,63 @@ impl Plan {
         };
         for k in 0..n {
             let i = plan.order[k];
-            let inputs: Vec<Vec<Hash32>> = plan.graph.nodes[i]
+            let inputs: Vec<Vec<Hash32>> = plan
+                .node(i)
                 .inputs
                 .iter()
                 .map(|p| {
                     p.iter()
-                        .map(|(s, o)| port_key(&plan.plan_keys[*s], *o))
+                        .map(|s| port_key(&plan.plan_key(s.node), s.port))
                         .collect()
                 })
                 .collect();
-            plan.plan_keys[i] = plan.key(i, b"plan", &inputs);
+            plan.plan_keys[i.index()] = plan.key(i, b"plan", &inputs);
         }
         Ok(plan)
     }
 
+    /// The validated graph the plan was compiled from.
+    pub fn graph(&self) -> &ValidGraph {
+        &self.graph
+    }
+    pub fn node(&self, i: NodeIx) -> &ValidNode {
+        self.graph.node(i)
+    }
+    pub fn len(&self) -> usize {
+        self.graph.nodes.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.graph.nodes.is_empty()
+    }
+    pub fn index_of(&self, id: &str) -> Option<NodeIx> {
+        self.graph.index_of(id)
+    }
+    /// Topological order (document order among independent nodes).
+    pub fn order(&self) -> &[NodeIx] {
+        &self.order
+    }
+    pub fn plan_key(&self, i: NodeIx) -> Hash32 {
+        self.plan_keys[i.index()]
+    }
+    /// Every node's plan key, in document order.
+    pub fn plan_keys(&self) -> &[Hash32] {
+        &self.plan_keys
+    }
+    pub fn outputs(&self) -> &[NamedOutput] {
+        &self.graph.outputs
+    }
+    pub fn ctx(&self) -> &PlanCtx {
+        &self.ctx
+    }
+    /// Content hashes of the external files node `i`'s path params name.
+    pub fn file_hashes(&self, i: NodeIx) -> &[(String, Hash32)] {
+        &self.file_hashes[i]
+    }
+
     /// Hash of a node with the given per-port input ids (plan keys of inputs'
     /// ports, or content ids).
-    pub fn key(&self, i: usize, kind: &[u8], inputs: &[Vec<Hash32>]) -> Hash32 {
-        let v = &self.graph.nodes[i];
+    pub fn key(&self, i: NodeIx, kind: &[u8], inputs: &[Vec<Hash32>]) -> Hash32 {
+        let v = self.node(i);
         let spec = v.op.spec();
         let mut h = blake3::Hasher::new();
         h.update(KEY_SCHEMA);
@@ -132,7 +158,7 @@ impl Plan {
         for (name, val) in &v.params {
             h.update(&(name.len() as u64).to_le_bytes());
             h.update(name.as_bytes());
-            match self.file_hashes[i].iter().find(|(p, _)| p == name) {
+            match self.file_hashes[i.index()].iter().find(|(p, _)| p == name) {
                 Some((_, fh)) => {
                     h.update(b"file");
                     h.update(&fh.0);
@@ -142,10 +168,10 @@ impl Plan {
         }
         if spec.uses_frame_range {
             match self.ctx.frames {
-                Some((a, b)) => {
+                Some(r) => {
                     h.update(b"frames");
-                    h.update(&(a as u64).to_le_bytes());
-                    h.update(&(b as u64).to_le_bytes());
+                    h.update(&(r.start as u64).to_le_bytes());
+                    h.update(&(r.end as u64).to_le_bytes());
                 }
                 None => {
                     h.update(b"allframes");
@@ -166,51 +192,107 @@ impl Plan {
     }
 
     /// Nodes needed for `goals`, in topological order.
-    pub fn upstream_of(&self, goals: &[usize]) -> Vec<usize> {
-        let mut need = vec![false; self.graph.nodes.len()];
+    pub fn upstream_of(&self, goals: &[NodeIx]) -> Vec<NodeIx> {
+        let mut need = vec![false; self.len()];
         let mut stack = goals.to_vec();
         while let Some(i) = stack.pop() {
-            if std::mem::replace(&mut need[i], true) {
+            if std::mem::replace(&mut need[i.index()], true) {
                 continue;
             }
-            stack.extend(self.graph.nodes[i].inputs.iter().flatten().map(|(s, _)| *s));
+            stack.extend(self.node(i).sources().map(|s| s.node));
         }
-        self.order.iter().copied().filter(|&i| need[i]).collect()
+        self.order
+            .iter()
+            .copied()
+            .filter(|i| need[i.index()])
+            .collect()
     }
 
     /// Node indices feeding the named outputs.
-    pub fn output_nodes(&self) -> Vec<usize> {
-        let mut v: Vec<usize> = self.graph.outputs.iter().map(|(_, n, _)| *n).collect();
+    pub fn output_nodes(&self) -> Vec<NodeIx> {
+        let mut v: Vec<NodeIx> = self.outputs().iter().map(|o| o.src.node).collect();
         v.sort();
         v.dedup();
         v
     }
 }
 
+/// Kahn's algorithm, always taking the lowest document index: deterministic.
+fn topological_order(graph: &ValidGraph) -> Vec<NodeIx> {
+    let n = graph.nodes.len();
+    let mut indeg: Vec<usize> = graph.nodes.iter().map(|v| v.sources().count()).collect();
+    let mut users: Vec<Vec<NodeIx>> = vec![vec![]; n];
+    for i in graph.indices() {
+        for src in graph.node(i).sources() {
+            users[src.node.index()].push(i);
+        }
+    }
+    let mut ready: std::collections::BTreeSet<NodeIx> =
+        graph.indices().filter(|i| indeg[i.index()] == 0).collect();
+    let mut order = Vec::with_capacity(n);
+    while let Some(i) = ready.pop_first() {
+        order.push(i);
+        for &u in &users[i.index()] {
+            indeg[u.index()] -= 1;
+            if indeg[u.index()] == 0 {
+                ready.insert(u);
+            }
+        }
+    }
+    assert_eq!(order.len(), n, "validated graphs are acyclic");
+    order
+}
+
+/// Per node: the content hash of each file its path params name.
+fn external_file_hashes(
+    graph: &ValidGraph,
+    store: &Store,
+) -> Result<Vec<Vec<(String, Hash32)>>, PlanError> {
+    let mut file_hashes = vec![Vec::new(); graph.nodes.len()];
+    for (i, v) in graph.nodes.iter().enumerate() {
+        for spec in v.op.params() {
+            if spec.kind != ParamKind::Path {
+                continue;
+            }
+            if let Some(ParamValue::Str(p)) = v.params.get(spec.name) {
+                let h = hash_path(store, Path::new(p)).map_err(|source| PlanError::File {
+                    node: v.id.clone(),
+                    param: spec.name.to_string(),
+                    source,
+                })?;
+                file_hashes[i].push((spec.name.to_string(), h));
+            }
+        }
+    }
+    Ok(file_hashes)
+}
+
 /// Identity of one output port of a node with key `k`.
-pub fn port_key(k: &Hash32, port: usize) -> Hash32 {
-    if port == 0 {
+pub fn port_key(k: &Hash32, port: PortIx) -> Hash32 {
+    if port.index() == 0 {
         return *k;
     }
     let mut h = blake3::Hasher::new();
     h.update(&k.0);
-    h.update(&(port as u64).to_le_bytes());
+    h.update(&(port.index() as u64).to_le_bytes());
     h.finalize().into()
 }
 
 /// Content hash of a file, or of the files a glob pattern matches (in name order).
-pub fn hash_path(store: &Store, p: &Path) -> Result<Hash32, String> {
+pub fn hash_path(store: &Store, p: &Path) -> Result<Hash32, FileError> {
+    let read = |f: &Path| {
+        store.file_hash(f).map_err(|source| FileError::Read {
+            path: f.to_path_buf(),
+            source,
+        })
+    };
     let files = expand_files(p)?;
     if files.len() == 1 && files[0] == p {
-        return store
-            .file_hash(p)
-            .map_err(|e| format!("cannot read {}: {e}", p.display()));
+        return read(p);
     }
     let mut h = blake3::Hasher::new();
     for f in &files {
-        let fh = store
-            .file_hash(f)
-            .map_err(|e| format!("cannot read {}: {e}", f.display()))?;
+        let fh = read(f)?;
         h.update(&fh.0);
     }
     Ok(h.finalize().into())
@@ -223,34 +305,40 @@ pub fn hash_path(store: &Store, p: &Path) -> Result<Hash32, String> {
 pub fn check_files(graph: &ValidGraph) -> Diags {
     let mut diags = Diags::default();
     for f in &graph.files {
-        if let Err(message) = expand_files(&f.path) {
-            diags.push(Diag::new(f.span, message).node(&f.node).field(&f.param));
+        if let Err(e) = expand_files(&f.path) {
+            diags.push(
+                Diag::new(f.span, e.to_string())
+                    .node(&f.node)
+                    .field(&f.param),
+            );
         }
     }
     diags
 }
 
 /// A path, or the sorted files of a glob pattern (`*`, `?`, `[..]`).
-pub fn expand_files(p: &Path) -> Result<Vec<PathBuf>, String> {
+pub fn expand_files(p: &Path) -> Result<Vec<PathBuf>, FileError> {
     let s = p.to_string_lossy();
     if !s.contains(['*', '?', '[']) {
         if !p.exists() {
-            return Err(format!("file not found: {}", p.display()));
+            return Err(FileError::NotFound(p.to_path_buf()));
         }
-        // Devices and FIFOs (`/dev/zero`, a named pipe) would be read forever.
         if !p.is_file() {
-            return Err(format!("{} is not a regular file", p.display()));
+            return Err(FileError::NotRegular(p.to_path_buf()));
         }
         return Ok(vec![p.to_path_buf()]);
     }
     let mut files: Vec<PathBuf> = glob::glob(&s)
-        .map_err(|e| format!("bad pattern `{s}`: {e}"))?
+        .map_err(|source| FileError::Pattern {
+            pattern: s.to_string(),
+            source,
+        })?
         .filter_map(Result::ok)
         .filter(|f| f.is_file())
         .collect();
     files.sort();
     if files.is_empty() {
-        return Err(format!("no files match `{s}`"));
+        return Err(FileError::NoMatch(s.to_string()));
     }
     Ok(files)
 }

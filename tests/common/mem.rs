@@ -37,15 +37,14 @@ pub fn run_in_memory(path: &Path, sets: &[&str], threads: usize) -> Vec<(String,
         assert!(n.error.is_none(), "node {} failed: {:?}", n.node, n.error);
     }
     assert!(out.ok);
-    plan.graph
-        .outputs
+    plan.outputs()
         .iter()
-        .map(|(name, n, p)| {
-            let id = out.port_ids[&(*n, *p)];
+        .map(|o| {
+            let id = out.port_ids[&o.src];
             (
-                name.clone(),
+                o.name.clone(),
                 out.values
-                    .get(&(*n, *p))
+                    .get(&o.src)
                     .cloned()
                     .unwrap_or_else(|| e.load(&id).unwrap()),
             )

@@ -157,9 +157,7 @@ pub fn path_with(first: &Path) -> String {
 /// Run inkgraph in `dir` with extra env vars.
 pub fn ink(dir: &Path, args: &[&str], env: &[(&str, String)]) -> Output {
     let mut c = Command::new(bin());
-    c.current_dir(dir)
-        .args(args)
-        .env_remove("INKGRAPH_TEST_FAIL_ITEM");
+    c.current_dir(dir).args(args);
     for (k, v) in env {
         c.env(k, v);
     }
@@ -388,4 +386,21 @@ pub fn bash_parses(script: &Path) -> Result<(), String> {
     } else {
         Err(String::from_utf8_lossy(&o.stderr).into_owned())
     }
+}
+
+/// A worker that dies, the way an out-of-memory kill does, on item `item` of
+/// node `node` before computing anything (so no result is recorded), and runs
+/// the real worker for every other item. Written as `dir/NAME` for a Slurm
+/// config's `worker`; its message lands in the item's log.
+pub fn dying_worker(dir: &Path, name: &str, node: &str, item: usize) -> PathBuf {
+    let p = dir.join(name);
+    // argv: worker --manifest M --stage NODE --item K --log L [--threads N]
+    let script = format!(
+        "#!/bin/sh\nif [ \"$5\" = '{node}' ] && [ \"$7\" = '{item}' ]; then\n  echo 'test worker: item {item} of {node} killed on purpose'\n  exit 137\nfi\nexec '{}' \"$@\"\n",
+        bin().display()
+    );
+    std::fs::write(&p, script).unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
+    p
 }

@@ -20,6 +20,7 @@
 
 pub mod manifest;
 pub mod plan;
+mod run;
 pub mod shell;
 pub mod slurm;
 pub mod worker;

@@ -7,6 +7,7 @@ use std::fmt::Write as _;
 
 use inkgraph_graph::exec::{Engine, RunOptions};
 use inkgraph_graph::hash::Hash32;
+use inkgraph_graph::ix::{FrameRange, NodeIx, PortRef};
 use inkgraph_graph::node::{ItemQuery, SeqInfo};
 use inkgraph_graph::plan::Plan;
 use inkgraph_graph::store::{item_key, RecordKind};
@@ -26,7 +27,7 @@ pub struct StageDep {
 /// One node to run, cut into work items.
 #[derive(Debug, Clone)]
 pub struct Stage {
-    pub node: usize,
+    pub node: NodeIx,
     pub id: String,
     pub op: &'static str,
     pub plan_key: Hash32,
@@ -43,8 +44,8 @@ impl Stage {
     pub fn items(&self) -> usize {
         self.seq.map_or(1, |s| s.items())
     }
-    /// Frames `[from, to)` of item `k`, for item-parallel stages.
-    pub fn item_frames(&self, k: usize) -> Option<(usize, usize)> {
+    /// Frames of item `k`, for item-parallel stages.
+    pub fn item_frames(&self, k: usize) -> Option<FrameRange> {
         self.seq.map(|s| s.item_frames(k))
     }
     /// Key of item `k`'s record in the store.
@@ -54,7 +55,7 @@ impl Stage {
     /// "item 3 (frames 48..64)" or "the whole node".
     pub fn describe_item(&self, k: usize) -> String {
         match self.item_frames(k) {
-            Some((a, b)) => format!("item {k} (frames {a}..{b})"),
+            Some(r) => format!("item {k} (frames {r})"),
             None => "the whole node".to_string(),
         }
     }
@@ -81,7 +82,7 @@ pub struct FarmPlan {
     pub stages: Vec<Stage>,
     pub jobs: Vec<Job>,
     /// Nodes served from the cache (plan-key hits), in topological order.
-    pub cached: Vec<usize>,
+    pub cached: Vec<NodeIx>,
     /// Items of the stages that were found done in the store.
     pub items_cached: usize,
     pub items_total: usize,
@@ -94,83 +95,22 @@ impl FarmPlan {
     /// bounds the indices of one array job (Slurm's `MaxArraySize` - 1).
     pub fn new(engine: &Engine, plan: &Plan, opts: &RunOptions, array_size: u32) -> FarmPlan {
         let array_size = array_size.max(1);
-        let touched = engine.dry_run(plan, opts);
-        let mut stage_of: HashMap<usize, usize> = HashMap::new();
-        let mut stages: Vec<Stage> = Vec::new();
+        let mut b = StageBuilder {
+            engine,
+            plan,
+            opts,
+            stages: Vec::new(),
+            stage_of: HashMap::new(),
+        };
         let mut cached = Vec::new();
-        for &(i, hit) in &touched {
+        for (i, hit) in engine.dry_run(plan, opts) {
             if hit {
                 cached.push(i);
-                continue;
-            }
-            let node = &plan.graph.nodes[i];
-            let spec = node.op.spec();
-            let item_parallel = spec.item_parallel
-                && spec.outputs.len() == 1
-                && spec.outputs[0].ty == ValueType::FRAMES;
-            let seq = if item_parallel {
-                let inputs: Vec<Vec<Option<SeqInfo>>> = node
-                    .inputs
-                    .iter()
-                    .enumerate()
-                    .map(|(p, conns)| {
-                        let is_seq = spec
-                            .inputs
-                            .get(p)
-                            .is_some_and(|ps| ps.ty == ValueType::FRAMES);
-                        conns
-                            .iter()
-                            .map(|&(s, o)| {
-                                if is_seq {
-                                    source_seq(engine, plan, &stages, &stage_of, s, o)
-                                } else {
-                                    None
-                                }
-                            })
-                            .collect()
-                    })
-                    .collect();
-                let q = ItemQuery {
-                    inputs: &inputs,
-                    frames: plan.ctx.frames.filter(|_| spec.uses_frame_range),
-                    limits: opts.limits,
-                };
-                node.op.seq_info(&node.params, &q).filter(|s| s.len > 0)
             } else {
-                None
-            };
-            let mut deps: Vec<StageDep> = Vec::new();
-            for &(s, _) in node.inputs.iter().flatten() {
-                let Some(&st) = stage_of.get(&s) else {
-                    continue;
-                };
-                let aligned = seq.is_some() && seq == stages[st].seq;
-                match deps.iter_mut().find(|d| d.stage == st) {
-                    Some(d) => d.aligned &= aligned,
-                    None => deps.push(StageDep { stage: st, aligned }),
-                }
+                b.push(i);
             }
-            let forced = opts.force.contains(&i);
-            let mut st = Stage {
-                node: i,
-                id: node.id.clone(),
-                op: spec.name,
-                plan_key: plan.plan_keys[i],
-                seq,
-                pending: vec![],
-                deps,
-                forced,
-            };
-            st.pending = match seq {
-                None => vec![0],
-                Some(s) => (0..s.items())
-                    .filter(|&k| forced || engine.store.item_done(&st.item_key(k)).is_none())
-                    .map(|k| k as u32)
-                    .collect(),
-            };
-            stage_of.insert(i, stages.len());
-            stages.push(st);
         }
+        let stages = b.stages;
         let items_total = stages.iter().map(Stage::items).sum();
         let items_cached = items_total - stages.iter().map(|s| s.pending.len()).sum::<usize>();
         let jobs = group_jobs(&stages, array_size);
@@ -206,13 +146,13 @@ impl FarmPlan {
             self.cached.len()
         );
         for &i in &self.cached {
-            let n = &plan.graph.nodes[i];
+            let n = plan.node(i);
             let _ = writeln!(
                 o,
                 "cached  {:<20} {:<22} {}",
                 n.id,
                 n.op.spec().name,
-                plan.plan_keys[i].short()
+                plan.plan_key(i).short()
             );
         }
         for (si, s) in self.stages.iter().enumerate() {
@@ -235,70 +175,149 @@ impl FarmPlan {
                 s.items() - s.pending.len()
             );
             for (ji, j) in self.jobs_of(si) {
-                let mut dep = Vec::new();
-                if !j.after_corr.is_empty() {
-                    dep.push(format!(
-                        "aftercorr:{}",
-                        j.after_corr
-                            .iter()
-                            .map(|d| format!("job{d}"))
-                            .collect::<Vec<_>>()
-                            .join(":")
-                    ));
-                }
-                if !j.after_ok.is_empty() {
-                    dep.push(format!(
-                        "afterok:{}",
-                        j.after_ok
-                            .iter()
-                            .map(|d| format!("job{d}"))
-                            .collect::<Vec<_>>()
-                            .join(":")
-                    ));
-                }
-                let dep = if dep.is_empty() {
-                    "none".to_string()
-                } else {
-                    dep.join(",")
-                };
-                let off = if j.offset > 0 {
-                    format!(" (item = index + {})", j.offset)
-                } else {
-                    String::new()
-                };
-                let _ = writeln!(
-                    o,
-                    "  job{ji:<4} --array={}{off}  {} item(s)  dependency: {dep}",
-                    array_spec(&j.items, j.offset),
-                    j.items.len()
-                );
+                let _ = writeln!(o, "{}", describe_job(ji, j));
             }
         }
         o
     }
 }
 
-/// Facts about output `o` of node `s` feeding an item-parallel consumer.
-fn source_seq(
-    engine: &Engine,
-    plan: &Plan,
-    stages: &[Stage],
-    stage_of: &HashMap<usize, usize>,
-    s: usize,
-    o: usize,
-) -> Option<SeqInfo> {
-    if let Some(&st) = stage_of.get(&s) {
-        return if o == 0 { stages[st].seq } else { None };
+/// One job's line of the job plan: its array, items and dependencies.
+fn describe_job(ji: usize, j: &Job) -> String {
+    let list = |deps: &[usize]| {
+        deps.iter()
+            .map(|d| format!("job{d}"))
+            .collect::<Vec<_>>()
+            .join(":")
+    };
+    let mut dep = Vec::new();
+    if !j.after_corr.is_empty() {
+        dep.push(format!("aftercorr:{}", list(&j.after_corr)));
     }
-    let rec = engine
-        .store
-        .get_record(RecordKind::Plan, &plan.plan_keys[s])?;
-    match engine.load(rec.outputs.get(o)?).ok()? {
-        Value::Frames(f) => Some(SeqInfo {
-            len: f.len,
-            chunk_frames: f.shape.chunk_frames,
-        }),
-        _ => None,
+    if !j.after_ok.is_empty() {
+        dep.push(format!("afterok:{}", list(&j.after_ok)));
+    }
+    let dep = if dep.is_empty() {
+        "none".to_string()
+    } else {
+        dep.join(",")
+    };
+    let off = if j.offset > 0 {
+        format!(" (item = index + {})", j.offset)
+    } else {
+        String::new()
+    };
+    format!(
+        "  job{ji:<4} --array={}{off}  {} item(s)  dependency: {dep}",
+        array_spec(&j.items, j.offset),
+        j.items.len()
+    )
+}
+
+/// Stages in topological order, each found from the ones before it.
+struct StageBuilder<'a> {
+    engine: &'a Engine,
+    plan: &'a Plan,
+    opts: &'a RunOptions,
+    stages: Vec<Stage>,
+    stage_of: HashMap<NodeIx, usize>,
+}
+
+impl StageBuilder<'_> {
+    /// Node `i` as the next stage, with its items, pending items and deps.
+    fn push(&mut self, i: NodeIx) {
+        let node = self.plan.node(i);
+        let spec = node.op.spec();
+        let seq = self.item_seq(i);
+        let mut deps: Vec<StageDep> = Vec::new();
+        for s in node.sources() {
+            let Some(&st) = self.stage_of.get(&s.node) else {
+                continue;
+            };
+            let aligned = seq.is_some() && seq == self.stages[st].seq;
+            match deps.iter_mut().find(|d| d.stage == st) {
+                Some(d) => d.aligned &= aligned,
+                None => deps.push(StageDep { stage: st, aligned }),
+            }
+        }
+        let forced = self.opts.force.contains(&i);
+        let mut st = Stage {
+            node: i,
+            id: node.id.clone(),
+            op: spec.name,
+            plan_key: self.plan.plan_key(i),
+            seq,
+            pending: vec![],
+            deps,
+            forced,
+        };
+        let store = &self.engine.store;
+        st.pending = match seq {
+            None => vec![0],
+            Some(s) => (0..s.items())
+                .filter(|&k| forced || store.item_done(&st.item_key(k)).is_none())
+                .map(|k| k as u32)
+                .collect(),
+        };
+        self.stage_of.insert(i, self.stages.len());
+        self.stages.push(st);
+    }
+
+    /// The output sequence of an item-parallel node, when its op can tell it
+    /// before running; `None` runs the node as one item.
+    fn item_seq(&self, i: NodeIx) -> Option<SeqInfo> {
+        let node = self.plan.node(i);
+        let spec = node.op.spec();
+        let item_parallel = spec.item_parallel
+            && spec.outputs.len() == 1
+            && spec.outputs[0].ty == ValueType::FRAMES;
+        if !item_parallel {
+            return None;
+        }
+        let inputs: Vec<Vec<Option<SeqInfo>>> = node
+            .inputs
+            .iter()
+            .enumerate()
+            .map(|(p, conns)| {
+                let is_seq = spec
+                    .inputs
+                    .get(p)
+                    .is_some_and(|ps| ps.ty == ValueType::FRAMES);
+                conns
+                    .iter()
+                    .map(|&src| if is_seq { self.source_seq(src) } else { None })
+                    .collect()
+            })
+            .collect();
+        let q = ItemQuery {
+            inputs: &inputs,
+            frames: self.plan.ctx().frames.filter(|_| spec.uses_frame_range),
+            limits: self.opts.limits,
+        };
+        node.op.seq_info(&node.params, &q).filter(|s| s.len > 0)
+    }
+
+    /// Facts about output port `src` feeding an item-parallel consumer: from
+    /// its stage when it runs in this farm run, else from its cached value.
+    fn source_seq(&self, src: PortRef) -> Option<SeqInfo> {
+        if let Some(&st) = self.stage_of.get(&src.node) {
+            return if src.port.index() == 0 {
+                self.stages[st].seq
+            } else {
+                None
+            };
+        }
+        let rec = self
+            .engine
+            .store
+            .get_record(RecordKind::Plan, &self.plan.plan_key(src.node))?;
+        match self.engine.load(rec.outputs.get(src.port.index())?).ok()? {
+            Value::Frames(f) => Some(SeqInfo {
+                len: f.len,
+                chunk_frames: f.shape.chunk_frames,
+            }),
+            _ => None,
+        }
     }
 }
 
@@ -396,7 +415,7 @@ mod tests {
 
     fn stage(seq: Option<SeqInfo>, pending: Vec<u32>, deps: Vec<StageDep>) -> Stage {
         Stage {
-            node: 0,
+            node: NodeIx::new(0),
             id: "n".into(),
             op: "op",
             plan_key: Hash32::default(),

@@ -7,24 +7,19 @@
 //! Only `sbatch`, `squeue` and `scancel` are used (found on `PATH`);
 //! accounting (`sacct`) is not needed, so clusters without it work.
 
-use std::collections::{HashMap, HashSet};
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::sync::atomic::Ordering;
-use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
 
 use inkgraph_graph::dispatch::Dispatcher;
-use inkgraph_graph::events::{Event, NodeReport, Status, Summary};
 use inkgraph_graph::exec::{Engine, RunOptions, RunOutcome};
 use inkgraph_graph::plan::Plan;
-use inkgraph_graph::store::RecordKind;
 
 use crate::manifest::{JobSource, Manifest, ManifestStage};
 use crate::plan::{array_spec, FarmPlan, Job, Stage};
 use crate::shell::{quote, QuoteError};
-use crate::worker::ensure_record;
 
 /// Cluster settings, from `--slurm-config FILE` (RON) and flags.
 ///
@@ -145,7 +140,7 @@ pub struct SlurmDispatcher {
 }
 
 /// The store's folder as workers must name it (absolute).
-fn shared_root(engine: &Engine) -> PathBuf {
+pub(crate) fn shared_root(engine: &Engine) -> PathBuf {
     let r = engine.store.root();
     if r.as_os_str().is_empty() {
         return PathBuf::new();
@@ -153,7 +148,7 @@ fn shared_root(engine: &Engine) -> PathBuf {
     std::fs::canonicalize(r).unwrap_or_else(|_| r.to_path_buf())
 }
 
-fn safe_name(s: &str) -> String {
+pub(crate) fn safe_name(s: &str) -> String {
     let t: String = s
         .chars()
         .take(40)
@@ -275,7 +270,7 @@ impl SlurmDispatcher {
         }
     }
 
-    fn note(&self, s: &str) {
+    pub(crate) fn note(&self, s: &str) {
         if let Some(n) = &self.notes {
             n(s)
         }
@@ -321,8 +316,8 @@ impl SlurmDispatcher {
         Manifest {
             v: 1,
             source: self.source.clone(),
-            frames: plan.ctx.frames,
-            run_nonce: plan.ctx.run_nonce,
+            frames: plan.ctx().frames.map(|r| (r.start, r.end)),
+            run_nonce: plan.ctx().run_nonce,
             max_dimension: opts.limits.max_dimension,
             max_image_bytes: opts.limits.max_image_bytes,
             max_frames: opts.limits.max_frames,
@@ -401,7 +396,12 @@ impl SlurmDispatcher {
         a
     }
 
-    fn sbatch(&self, script: &Path, options: &[String], deps: &str) -> Result<String, String> {
+    pub(crate) fn sbatch(
+        &self,
+        script: &Path,
+        options: &[String],
+        deps: &str,
+    ) -> Result<String, String> {
         let mut cmd = Command::new("sbatch");
         cmd.arg("--parsable");
         cmd.args(options);
@@ -434,7 +434,7 @@ impl SlurmDispatcher {
         Ok(id)
     }
 
-    fn squeue(ids: &[String]) -> Result<Vec<QueueEntry>, String> {
+    pub(crate) fn squeue(ids: &[String]) -> Result<Vec<QueueEntry>, String> {
         let out = Command::new("squeue")
             .args(["-h", "-o", "%i|%t|%r", "-j", &ids.join(",")])
             .output()
@@ -451,7 +451,7 @@ impl SlurmDispatcher {
     }
 
     /// `job_task → "STATE exit"` from `sacct`; empty when accounting is off.
-    fn sacct(ids: &[String]) -> HashMap<String, String> {
+    pub(crate) fn sacct(ids: &[String]) -> HashMap<String, String> {
         let Ok(out) = Command::new("sacct")
             .args([
                 "-n",
@@ -481,7 +481,7 @@ impl SlurmDispatcher {
             .collect()
     }
 
-    fn scancel(&self, ids: &[String]) {
+    pub(crate) fn scancel(&self, ids: &[String]) {
         if ids.is_empty() {
             return;
         }
@@ -490,25 +490,11 @@ impl SlurmDispatcher {
 }
 
 /// `jobid_index` of item `k` of stage `si`.
-fn task_of(fp: &FarmPlan, ids: &[String], si: usize, k: u32) -> Option<String> {
+pub(crate) fn task_of(fp: &FarmPlan, ids: &[String], si: usize, k: u32) -> Option<String> {
     let (ji, j) = fp
         .jobs_of(si)
         .find(|(_, j)| j.items.binary_search(&k).is_ok())?;
     Some(format!("{}_{}", ids.get(ji)?, k - j.offset))
-}
-
-/// How a pending item ended.
-enum ItemEnd {
-    Done,
-    Failed {
-        message: String,
-        log: Option<String>,
-    },
-    /// No record: it never ran (an input failed) or its task died.
-    Missing {
-        ran: bool,
-        log: String,
-    },
 }
 
 impl Dispatcher for SlurmDispatcher {
@@ -517,436 +503,7 @@ impl Dispatcher for SlurmDispatcher {
     }
 
     fn dispatch(&self, engine: &Engine, plan: &Plan, opts: &RunOptions) -> RunOutcome {
-        let emit = |e: Event| {
-            if let Some(tx) = &opts.events {
-                let _ = tx.send(e);
-            }
-        };
-        let fail_all = |msg: String| {
-            emit(Event::Error {
-                node: "(slurm)".into(),
-                message: msg.clone(),
-            });
-            emit(Event::RunDone {
-                ok: false,
-                summary: Summary::default(),
-            });
-            RunOutcome {
-                ok: false,
-                cancelled: false,
-                nodes: vec![],
-                port_ids: HashMap::new(),
-                values: HashMap::new(),
-            }
-        };
-        let root = shared_root(engine);
-        if root.as_os_str().is_empty() {
-            return fail_all(
-                "the Slurm dispatcher needs an on-disk store on a shared filesystem (--cache-dir)"
-                    .into(),
-            );
-        }
-        if let Err(e) = self.config.check() {
-            return fail_all(format!("slurm config: {e}"));
-        }
-        let t0 = std::time::Instant::now();
-        let fp = self.plan(engine, plan, opts);
-        let plan_ms = t0.elapsed().as_secs_f64() * 1e3;
-        emit(Event::RunStart {
-            nodes: fp.cached.len() + fp.stages.len(),
-            to_run: fp.stages.len(),
-        });
-        let mut reports: HashMap<usize, NodeReport> = HashMap::new();
-        for &i in &fp.cached {
-            let r = engine
-                .store
-                .get_record(RecordKind::Plan, &plan.plan_keys[i]);
-            let mut rep = NodeReport::new(plan, i, Status::Cached);
-            if let Some(r) = r {
-                let bytes = r.sizes.iter().sum();
-                rep = rep.outputs(r.exec_key, r.outputs, 0.0, bytes);
-            }
-            emit(rep.done_event());
-            reports.insert(i, rep);
-        }
-
-        // Write the manifest and scripts; clear stale records of items to run.
-        let stamp = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_millis())
-            .unwrap_or(0);
-        let run_dir = root
-            .join("farm")
-            .join(format!("{stamp}-{}", std::process::id()));
-        let exe = match self
-            .config
-            .worker
-            .clone()
-            .map(Ok)
-            .unwrap_or_else(std::env::current_exe)
-        {
-            Ok(p) => p,
-            Err(e) => {
-                return fail_all(format!(
-                    "cannot locate the inkgraph binary for the workers: {e}"
-                ))
-            }
-        };
-        let manifest = self.manifest(engine, plan, opts, &fp);
-        let mpath = run_dir.join("manifest.json");
-        let prep = (|| -> Result<(), String> {
-            std::fs::create_dir_all(&run_dir)
-                .map_err(|e| format!("cannot create {}: {e}", run_dir.display()))?;
-            for ms in &manifest.stages {
-                std::fs::create_dir_all(&ms.log_dir)
-                    .map_err(|e| format!("cannot create {}: {e}", ms.log_dir.display()))?;
-            }
-            manifest.write(&mpath)?;
-            for s in &fp.stages {
-                for &k in &s.pending {
-                    engine.store.remove_item(&s.item_key(k as usize));
-                }
-            }
-            Ok(())
-        })();
-        if let Err(e) = prep {
-            return fail_all(e);
-        }
-
-        // Submit in order: every dependency names an earlier job.
-        let mut ids: Vec<String> = Vec::with_capacity(fp.jobs.len());
-        for (ji, j) in fp.jobs.iter().enumerate() {
-            let s = &fp.stages[j.stage];
-            let spath = run_dir.join(format!("job{ji}-{}.sbatch", safe_name(&s.id)));
-            let log_dir = &manifest.stages[j.stage].log_dir;
-            let text = match self.script(&fp, j, &mpath, log_dir, &exe) {
-                Ok(t) => t,
-                Err(e) => {
-                    self.scancel(&ids);
-                    return fail_all(e.to_string());
-                }
-            };
-            let options = self.sbatch_options(&fp, j, log_dir);
-            let mut deps = Vec::new();
-            if !j.after_corr.is_empty() {
-                deps.push(format!(
-                    "aftercorr:{}",
-                    j.after_corr
-                        .iter()
-                        .map(|&d| ids[d].as_str())
-                        .collect::<Vec<_>>()
-                        .join(":")
-                ));
-            }
-            if !j.after_ok.is_empty() {
-                deps.push(format!(
-                    "afterok:{}",
-                    j.after_ok
-                        .iter()
-                        .map(|&d| ids[d].as_str())
-                        .collect::<Vec<_>>()
-                        .join(":")
-                ));
-            }
-            let r = std::fs::write(&spath, text)
-                .map_err(|e| format!("cannot write {}: {e}", spath.display()))
-                .and_then(|_| self.sbatch(&spath, &options, &deps.join(",")));
-            match r {
-                Ok(id) => ids.push(id),
-                Err(e) => {
-                    self.scancel(&ids);
-                    return fail_all(e);
-                }
-            }
-        }
-        if !ids.is_empty() {
-            let shown = if ids.len() > 8 {
-                format!(
-                    "{} … {}",
-                    ids[..4].join(", "),
-                    ids[ids.len() - 2..].join(", ")
-                )
-            } else {
-                ids.join(", ")
-            };
-            self.note(&format!(
-                "submitted {} array job(s) ({shown}), {} work item(s) ({} cached) in {:.0} ms (planning {plan_ms:.0} ms); scripts in {}",
-                ids.len(),
-                fp.items_total - fp.items_cached,
-                fp.items_cached,
-                t0.elapsed().as_secs_f64() * 1e3,
-                run_dir.display()
-            ));
-        }
-        for s in &fp.stages {
-            if !s.pending.is_empty() {
-                emit(Event::NodeStart {
-                    node: s.id.clone(),
-                    op: s.op.to_string(),
-                });
-            }
-        }
-
-        // Wait: poll the queue, then the records of unfinished items (in that
-        // order: a task gone from the queue has written its record).
-        let mut state: Vec<Vec<ItemState>> = fp
-            .stages
-            .iter()
-            .map(|s| vec![ItemState::Unknown; s.pending.len()])
-            .collect();
-        let mut count: Vec<usize> = vec![0; fp.stages.len()];
-        let job_index: HashMap<&str, usize> = ids
-            .iter()
-            .enumerate()
-            .map(|(i, id)| (id.as_str(), i))
-            .collect();
-        let mut cancelled = false;
-        let mut squeue_failures = 0;
-        let poll = Duration::from_millis(self.config.poll_ms.max(10));
-        let mut live: Vec<String> = ids.clone();
-        while !live.is_empty() {
-            if opts.cancel.load(Ordering::Relaxed) {
-                self.note("cancelling the submitted jobs");
-                self.scancel(&ids);
-                cancelled = true;
-                break;
-            }
-            let q = Self::squeue(&live);
-            for (si, s) in fp.stages.iter().enumerate() {
-                let before = count[si];
-                for (n, &k) in s.pending.iter().enumerate() {
-                    if state[si][n] == ItemState::Unknown
-                        && engine.store.has_item(&s.item_key(k as usize))
-                    {
-                        state[si][n] = match engine.store.get_item(&s.item_key(k as usize)) {
-                            Some(r) if r.ok => ItemState::Ok,
-                            _ => ItemState::Failed,
-                        };
-                        count[si] += 1;
-                    }
-                }
-                if count[si] != before {
-                    emit(Event::Progress {
-                        node: s.id.clone(),
-                        done: count[si] as u64,
-                        total: s.pending.len() as u64,
-                    });
-                }
-            }
-            match q {
-                Ok(q) => {
-                    squeue_failures = 0;
-                    let present: HashSet<&str> = q.iter().map(|e| e.job.as_str()).collect();
-                    live.retain(|id| present.contains(id.as_str()));
-                    // Tasks that can never start (an input item failed): cancel
-                    // them once nothing else is left.
-                    let mut queued: HashMap<(usize, u32), &str> = HashMap::new();
-                    for e in &q {
-                        let Some(&ji) = job_index.get(e.job.as_str()) else {
-                            continue;
-                        };
-                        let j = &fp.jobs[ji];
-                        let reason = if e.state == "PD" {
-                            e.reason.as_str()
-                        } else {
-                            "running"
-                        };
-                        match &e.tasks {
-                            Some(t) => t.iter().for_each(|&a| {
-                                queued.insert((ji, a + j.offset), reason);
-                            }),
-                            None => j.items.iter().for_each(|&k| {
-                                queued.insert((ji, k), reason);
-                            }),
-                        }
-                    }
-                    let dead = dead_tasks(&fp, &queued, |si, n| state[si][n]);
-                    if !queued.is_empty()
-                        && queued.keys().all(|(ji, k)| {
-                            dead[*ji][fp.jobs[*ji].items.binary_search(k).unwrap_or(0)]
-                        })
-                    {
-                        let stuck: Vec<String> = live.clone();
-                        self.note(&format!(
-                            "cancelling job(s) {} whose inputs failed",
-                            stuck.join(", ")
-                        ));
-                        self.scancel(&stuck);
-                        break;
-                    }
-                }
-                Err(e) => {
-                    squeue_failures += 1;
-                    if squeue_failures >= 30 {
-                        self.note(&format!(
-                            "giving up on the queue after {squeue_failures} failed polls: {e}"
-                        ));
-                        self.scancel(&ids);
-                        break;
-                    }
-                }
-            }
-            if live.is_empty() {
-                break;
-            }
-            std::thread::sleep(poll);
-        }
-
-        // Outcome per stage.
-        let mut failed_nodes: HashSet<usize> = HashSet::new();
-        let mut sacct: Option<HashMap<String, String>> = None;
-        for (si, s) in fp.stages.iter().enumerate() {
-            let node = &plan.graph.nodes[s.node];
-            let log_dir = &manifest.stages[si].log_dir;
-            let mut ends: Vec<(u32, ItemEnd)> = Vec::new();
-            for &k in &s.pending {
-                let end = match engine.store.get_item(&s.item_key(k as usize)) {
-                    Some(r) if r.ok => ItemEnd::Done,
-                    Some(r) => ItemEnd::Failed {
-                        message: r.error.unwrap_or_else(|| "failed".into()),
-                        log: r.log,
-                    },
-                    None => {
-                        let log = log_dir.join(format!("item-{k}.log"));
-                        ItemEnd::Missing {
-                            ran: log.exists(),
-                            log: log.display().to_string(),
-                        }
-                    }
-                };
-                if !matches!(end, ItemEnd::Done) {
-                    ends.push((k, end));
-                }
-            }
-            let upstream_failed = node
-                .inputs
-                .iter()
-                .flatten()
-                .any(|(src, _)| failed_nodes.contains(src));
-            let mut errors = Vec::new();
-            let mut not_run = 0;
-            for (k, e) in &ends {
-                match e {
-                    ItemEnd::Failed { message, log } => {
-                        // The renderer names the node already.
-                        let m = message
-                            .strip_prefix(&format!("node `{}`, ", s.id))
-                            .unwrap_or(message);
-                        errors.push(format!("{m}; log: {}", log.as_deref().unwrap_or("none")))
-                    }
-                    ItemEnd::Missing { ran: true, log } => {
-                        // Ask accounting (when the cluster has it) how the task ended.
-                        let state = task_of(&fp, &ids, si, *k).and_then(|t| {
-                            sacct
-                                .get_or_insert_with(|| Self::sacct(&ids))
-                                .get(&t)
-                                .cloned()
-                        });
-                        let how = state.map_or_else(
-                            || "killed? time or memory limit?".to_string(),
-                            |st| format!("Slurm state {st}"),
-                        );
-                        errors.push(format!(
-                            "{}: the task ended without recording a result ({how}); log: {log}",
-                            s.describe_item(*k as usize)
-                        ))
-                    }
-                    ItemEnd::Missing { ran: false, .. } => not_run += 1,
-                    ItemEnd::Done => {}
-                }
-            }
-            let rec = if ends.is_empty() && !cancelled {
-                ensure_record(engine, plan, s.node)
-            } else {
-                None
-            };
-            let (status, error) = match (&rec, errors.is_empty()) {
-                (Some(_), _) => (Status::Ran, None),
-                (None, false) => {
-                    for m in errors.iter().take(20) {
-                        emit(Event::Error {
-                            node: s.id.clone(),
-                            message: m.clone(),
-                        });
-                    }
-                    if errors.len() > 20 {
-                        emit(Event::Error {
-                            node: s.id.clone(),
-                            message: format!("… and {} more failed item(s)", errors.len() - 20),
-                        });
-                    }
-                    let more = if not_run > 0 {
-                        format!("; {not_run} item(s) did not run")
-                    } else {
-                        String::new()
-                    };
-                    (
-                        Status::Failed,
-                        Some(format!(
-                            "{} of {} item(s) failed{more}; first: {}",
-                            errors.len(),
-                            s.items(),
-                            errors[0]
-                        )),
-                    )
-                }
-                (None, true) if ends.is_empty() && !cancelled => {
-                    let m = format!("node `{}`: all items are recorded but its output could not be assembled from them (inputs missing from the store?)", s.id);
-                    emit(Event::Error {
-                        node: s.id.clone(),
-                        message: m.clone(),
-                    });
-                    (Status::Failed, Some(m))
-                }
-                (None, true) => {
-                    if !upstream_failed && !cancelled {
-                        let m = format!("node `{}`: {not_run} item(s) did not run (their jobs were cancelled or left the queue without a result)", s.id);
-                        emit(Event::Error {
-                            node: s.id.clone(),
-                            message: m.clone(),
-                        });
-                        (Status::Failed, Some(m))
-                    } else {
-                        (Status::NotRun, None)
-                    }
-                }
-            };
-            if status != Status::Ran {
-                failed_nodes.insert(s.node);
-            }
-            let mut rep = NodeReport::new(plan, s.node, status);
-            if let Some(r) = rec {
-                let bytes = r.sizes.iter().sum();
-                rep = rep.outputs(r.exec_key, r.outputs, r.ms, bytes);
-            }
-            if let Some(e) = error {
-                rep = rep.error(e);
-            }
-            emit(rep.done_event());
-            reports.insert(s.node, rep);
-        }
-        let mut nodes = Vec::new();
-        let mut port_ids = HashMap::new();
-        for &i in &plan.order {
-            if let Some(r) = reports.remove(&i) {
-                for (p, id) in r.outputs.iter().enumerate() {
-                    port_ids.insert((i, p), *id);
-                }
-                nodes.push(r);
-            }
-        }
-        let ok = !cancelled && nodes.iter().all(|r| r.status.ok());
-        emit(Event::RunDone {
-            ok,
-            summary: Summary::of(&nodes),
-        });
-        RunOutcome {
-            ok,
-            cancelled,
-            nodes,
-            port_ids,
-            values: HashMap::new(),
-        }
+        crate::run::SlurmRun::dispatch(self, engine, plan, opts)
     }
 }
 
@@ -978,7 +535,7 @@ mod tests {
         use crate::plan::{Job, Stage};
         use inkgraph_graph::node::SeqInfo;
         let st = |pending: Vec<u32>| Stage {
-            node: 0,
+            node: inkgraph_graph::ix::NodeIx::new(0),
             id: "n".into(),
             op: "op",
             plan_key: Default::default(),

@@ -2,9 +2,8 @@
 //! store and record its result or error; assemble item-parallel outputs from
 //! their recorded chunks.
 //!
-//! Test hook: `INKGRAPH_TEST_FAIL_ITEM=node:item[,node:item…]` makes the named
-//! items fail (recorded like any failure) so tests can provoke a failure
-//! deterministically and check that a re-run redoes only those items.
+//! Failures can be injected through [`Faults`], which tests implement; the
+//! CLI's worker passes [`NoFaults`]. Nothing here reads the environment.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -12,6 +11,7 @@ use std::time::Instant;
 
 use inkgraph_graph::exec::{Engine, RunOptions, Slot, Slots};
 use inkgraph_graph::hash::{ContentId, Hash32};
+use inkgraph_graph::ix::{FrameRange, NodeIx, PortRef};
 use inkgraph_graph::node::{Inputs, NodeError, Purity, SeqInfo};
 use inkgraph_graph::plan::Plan;
 use inkgraph_graph::store::{item_key, Blobs, ItemRecord, Record, RecordKind, ShapeRec};
@@ -23,8 +23,8 @@ use crate::manifest::{Manifest, ManifestStage};
 /// node whose items are all recorded, the record assembled from them (written
 /// to the store, with the same content ids a local run produces). `None` when
 /// the node's results are not (all) in the store.
-pub fn ensure_record(engine: &Engine, plan: &Plan, i: usize) -> Option<Record> {
-    let pk = plan.plan_keys[i];
+pub fn ensure_record(engine: &Engine, plan: &Plan, i: NodeIx) -> Option<Record> {
+    let pk = plan.plan_key(i);
     if let Some(r) = engine
         .store
         .get_record(RecordKind::Plan, &pk)
@@ -32,7 +32,7 @@ pub fn ensure_record(engine: &Engine, plan: &Plan, i: usize) -> Option<Record> {
     {
         return Some(r);
     }
-    let node = &plan.graph.nodes[i];
+    let node = plan.node(i);
     let spec = node.op.spec();
     if !spec.item_parallel {
         return None;
@@ -61,8 +61,12 @@ pub fn ensure_record(engine: &Engine, plan: &Plan, i: usize) -> Option<Record> {
     let mut ids: Vec<Vec<Hash32>> = Vec::with_capacity(node.inputs.len());
     for port in &node.inputs {
         let mut pi = Vec::with_capacity(port.len());
-        for &(s, o) in port {
-            pi.push(*ensure_record(engine, plan, s)?.outputs.get(o)?);
+        for &src in port {
+            pi.push(
+                *ensure_record(engine, plan, src.node)?
+                    .outputs
+                    .get(src.port.index())?,
+            );
         }
         ids.push(pi);
     }
@@ -86,6 +90,22 @@ pub fn ensure_record(engine: &Engine, plan: &Plan, i: usize) -> Option<Record> {
     Some(rec)
 }
 
+/// Failure injection: which work items fail on purpose, and with what
+/// message. The failure is recorded like any other, so tests can provoke one
+/// deterministically and check what a re-run redoes.
+pub trait Faults: Sync {
+    fn inject(&self, node: &str, item: usize) -> Option<String>;
+}
+
+/// No failure is injected (every real worker).
+pub struct NoFaults;
+
+impl Faults for NoFaults {
+    fn inject(&self, _: &str, _: usize) -> Option<String> {
+        None
+    }
+}
+
 /// What to run: stage `stage` of the manifest, item `item`.
 pub struct ItemJob<'a> {
     pub manifest: &'a Manifest,
@@ -95,23 +115,24 @@ pub struct ItemJob<'a> {
     pub log: Option<&'a Path>,
     /// Worker threads (0: one per core).
     pub threads: usize,
+    pub faults: &'a dyn Faults,
 }
 
 /// Compute one work item and record its outcome in the store. The error
 /// message (also recorded) names the node, item, frames and log.
 pub fn run_item(engine: &Engine, plan: &Plan, job: &ItemJob) -> Result<ItemRecord, String> {
     let st = job.stage;
-    let i = plan.graph.index_of(&st.node).ok_or_else(|| {
+    let i = plan.index_of(&st.node).ok_or_else(|| {
         format!(
             "the graph has no node `{}` (was the graph file edited after submission?)",
             st.node
         )
     })?;
-    if plan.plan_keys[i] != st.plan_key {
+    if plan.plan_key(i) != st.plan_key {
         return Err(format!(
             "node `{}`: its plan key is {} here but {} at submission; the graph, its inputs or the overrides changed since (re-run `inkgraph run` to resubmit)",
             st.node,
-            plan.plan_keys[i].short(),
+            plan.plan_key(i).short(),
             st.plan_key.short()
         ));
     }
@@ -125,7 +146,7 @@ pub fn run_item(engine: &Engine, plan: &Plan, job: &ItemJob) -> Result<ItemRecor
     let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
         .map(|h| h.trim().to_string())
         .unwrap_or_default();
-    let node = &plan.graph.nodes[i];
+    let node = plan.node(i);
     let mut rec = ItemRecord {
         v: 1,
         op: node.op.spec().name.to_string(),
@@ -134,7 +155,7 @@ pub fn run_item(engine: &Engine, plan: &Plan, job: &ItemJob) -> Result<ItemRecor
         frames: st
             .seq
             .map(|s| s.item_frames(job.item))
-            .map(|(a, b)| (a as u64, b as u64)),
+            .map(|r| (r.start as u64, r.end as u64)),
         ok: false,
         shape: None,
         len: 0,
@@ -174,59 +195,78 @@ pub fn run_item(engine: &Engine, plan: &Plan, job: &ItemJob) -> Result<ItemRecor
 
 type ItemOut = (Option<ShapeRec>, u64, Vec<ContentId>);
 
-fn test_hook_fails(node: &str, item: usize) -> bool {
-    std::env::var("INKGRAPH_TEST_FAIL_ITEM")
-        .is_ok_and(|v| v.split(',').any(|x| x.trim() == format!("{node}:{item}")))
-}
-
-fn compute(engine: &Engine, plan: &Plan, i: usize, job: &ItemJob) -> Result<ItemOut, NodeError> {
+fn compute(engine: &Engine, plan: &Plan, i: NodeIx, job: &ItemJob) -> Result<ItemOut, NodeError> {
     let st = job.stage;
-    if test_hook_fails(&st.node, job.item) {
-        return Err(NodeError::other(
-            "failed on purpose by the INKGRAPH_TEST_FAIL_ITEM test hook",
-        ));
+    if let Some(m) = job.faults.inject(&st.node, job.item) {
+        return Err(NodeError::other(m));
     }
-    let node = &plan.graph.nodes[i];
-    let spec = node.op.spec();
     let opts = RunOptions {
         threads: job.threads,
         force: if st.forced { vec![i] } else { vec![] },
         limits: job.manifest.limits(),
         ..RunOptions::default()
     };
-    let Some(seq) = st.seq else {
-        // A whole node: its inputs are complete in the store.
-        let slots = Slots::new(plan.graph.nodes.len());
-        for (p, port) in node.inputs.iter().enumerate() {
-            for &(s, _) in port {
-                let r = ensure_record(engine, plan, s).ok_or_else(|| {
-                    missing_input(plan, spec.inputs.get(p).map_or("?", |x| x.name), s)
-                })?;
-                slots.set(s, Slot::ids(r.outputs));
-            }
+    match st.seq {
+        None => compute_whole(engine, plan, i, &opts),
+        Some(seq) => compute_chunk(engine, plan, i, job, seq, &opts),
+    }
+}
+
+/// A whole node, whose inputs are complete in the store.
+fn compute_whole(
+    engine: &Engine,
+    plan: &Plan,
+    i: NodeIx,
+    opts: &RunOptions,
+) -> Result<ItemOut, NodeError> {
+    let node = plan.node(i);
+    let spec = node.op.spec();
+    let slots = Slots::new(plan.len());
+    for (p, port) in node.inputs.iter().enumerate() {
+        for src in port {
+            let r = ensure_record(engine, plan, src.node).ok_or_else(|| {
+                missing_input(plan, spec.inputs.get(p).map_or("?", |x| x.name), src.node)
+            })?;
+            slots.set(src.node, Slot::ids(r.outputs));
         }
-        let d = engine.exec_node(plan, i, &slots, None, &opts)?;
-        if spec.purity == Purity::Impure {
-            // The engine caches no impure result, but the farm passes results
-            // through the store: record it under this run's (nonce'd) plan key.
-            let refs = d
-                .values
-                .iter()
-                .filter_map(|v| match v {
-                    Value::Frames(f) => Some(f.blocks.clone()),
-                    _ => None,
-                })
-                .flatten()
-                .collect();
-            let sizes = d.values.iter().map(|v| v.data_size() as u64).collect();
-            let rec = Record::new(spec.name, d.exec_key, d.ids.clone(), refs, sizes, d.ms);
-            engine
-                .store
-                .put_record(RecordKind::Plan, &plan.plan_keys[i], &rec)?;
-        }
-        return Ok((None, 0, vec![]));
-    };
-    let (from, to) = seq.item_frames(job.item);
+    }
+    let d = engine.exec_node(plan, i, &slots, None, opts)?;
+    if spec.purity == Purity::Impure {
+        // The engine caches no impure result, but the farm passes results
+        // through the store: record it under this run's (nonce'd) plan key.
+        let refs = d
+            .values
+            .iter()
+            .filter_map(|v| match v {
+                Value::Frames(f) => Some(f.blocks.clone()),
+                _ => None,
+            })
+            .flatten()
+            .collect();
+        let sizes = d.values.iter().map(|v| v.data_size() as u64).collect();
+        let rec = Record::new(spec.name, d.exec_key, d.ids.clone(), refs, sizes, d.ms);
+        engine
+            .store
+            .put_record(RecordKind::Plan, &plan.plan_key(i), &rec)?;
+    }
+    Ok((None, 0, vec![]))
+}
+
+/// One chunk of an item-parallel node, written as that chunk's blocks.
+fn compute_chunk(
+    engine: &Engine,
+    plan: &Plan,
+    i: NodeIx,
+    job: &ItemJob,
+    seq: SeqInfo,
+    opts: &RunOptions,
+) -> Result<ItemOut, NodeError> {
+    let node = plan.node(i);
+    let spec = node.op.spec();
+    let FrameRange {
+        start: from,
+        end: to,
+    } = seq.item_frames(job.item);
     if job.item >= seq.items() {
         return Err(NodeError::other(format!(
             "item {} is outside the node's {} items",
@@ -234,41 +274,9 @@ fn compute(engine: &Engine, plan: &Plan, i: usize, job: &ItemJob) -> Result<Item
             seq.items()
         )));
     }
-    // Inputs: whole values from the store, or (aligned producers) this item's chunk only.
-    let mut values = Vec::with_capacity(node.inputs.len());
-    for (p, port) in node.inputs.iter().enumerate() {
-        let pname = spec.inputs.get(p).map_or("?", |x| x.name);
-        let mut pv = Vec::with_capacity(port.len());
-        for &(s, o) in port {
-            let sid = &plan.graph.nodes[s].id;
-            let whole = engine
-                .store
-                .get_record(RecordKind::Plan, &plan.plan_keys[s])
-                .filter(|r| engine.store.record_complete(r));
-            let v = match whole {
-                Some(r) => engine.load(&r.outputs[o])?,
-                None if st.aligned_inputs.contains(sid) => chunk_view(engine, plan, s, job.item)
-                    .ok_or_else(|| {
-                        NodeError::input(
-                            pname,
-                            format!(
-                                "item {} of node `{sid}` is not in the store (did it fail?)",
-                                job.item
-                            ),
-                        )
-                    })?,
-                None => {
-                    let r = ensure_record(engine, plan, s)
-                        .ok_or_else(|| missing_input(plan, pname, s))?;
-                    engine.load(&r.outputs[o])?
-                }
-            };
-            pv.push(v);
-        }
-        values.push(pv);
-    }
+    let values = chunk_inputs(engine, plan, i, job)?;
     let progress = |_: u64, _: u64| {};
-    let ctx = engine.ctx(plan, i, &opts, &progress);
+    let ctx = engine.ctx(plan, i, opts, &progress);
     let inputs = Inputs {
         ports: &spec.inputs,
         values,
@@ -296,22 +304,69 @@ fn compute(engine: &Engine, plan: &Plan, i: usize, job: &ItemJob) -> Result<Item
     Ok((Some(out.shape.into()), seq.len as u64, part.blocks))
 }
 
-fn missing_input(plan: &Plan, port: &str, s: usize) -> NodeError {
+/// The inputs of one chunk: whole values from the store, or (aligned
+/// producers) this item's chunk only.
+fn chunk_inputs(
+    engine: &Engine,
+    plan: &Plan,
+    i: NodeIx,
+    job: &ItemJob,
+) -> Result<Vec<Vec<Value>>, NodeError> {
+    let node = plan.node(i);
+    let spec = node.op.spec();
+    let st = job.stage;
+    let mut values = Vec::with_capacity(node.inputs.len());
+    for (p, port) in node.inputs.iter().enumerate() {
+        let pname = spec.inputs.get(p).map_or("?", |x| x.name);
+        let mut pv = Vec::with_capacity(port.len());
+        for &PortRef { node: s, port: o } in port {
+            let o = o.index();
+            let sid = &plan.node(s).id;
+            let whole = engine
+                .store
+                .get_record(RecordKind::Plan, &plan.plan_key(s))
+                .filter(|r| engine.store.record_complete(r));
+            let v = match whole {
+                Some(r) => engine.load(&r.outputs[o])?,
+                None if st.aligned_inputs.contains(sid) => chunk_view(engine, plan, s, job.item)
+                    .ok_or_else(|| {
+                        NodeError::input(
+                            pname,
+                            format!(
+                                "item {} of node `{sid}` is not in the store (did it fail?)",
+                                job.item
+                            ),
+                        )
+                    })?,
+                None => {
+                    let r = ensure_record(engine, plan, s)
+                        .ok_or_else(|| missing_input(plan, pname, s))?;
+                    engine.load(&r.outputs[o])?
+                }
+            };
+            pv.push(v);
+        }
+        values.push(pv);
+    }
+    Ok(values)
+}
+
+fn missing_input(plan: &Plan, port: &str, s: NodeIx) -> NodeError {
     NodeError::input(
         port,
         format!(
             "the output of node `{}` is not in the store (did its job fail?)",
-            plan.graph.nodes[s].id
+            plan.node(s).id
         ),
     )
 }
 
 /// Node `s`'s sequence with only item `k`'s chunk readable (the other blocks
 /// are placeholders that fail when read), from `s`'s item record.
-fn chunk_view(engine: &Engine, plan: &Plan, s: usize, k: usize) -> Option<Value> {
+fn chunk_view(engine: &Engine, plan: &Plan, s: NodeIx, k: usize) -> Option<Value> {
     let r = engine
         .store
-        .item_done(&item_key(&plan.plan_keys[s], k as u64))?;
+        .item_done(&item_key(&plan.plan_key(s), k as u64))?;
     let shape = r.shape?.shape()?;
     let tiles = shape.tile_count();
     if r.blocks.len() != tiles {

@@ -321,69 +321,9 @@ impl Loader<'_> {
             span: root.span,
             ..Default::default()
         };
-        let mut version = None;
-        let mut extends = None;
-        let mut sets = Vec::new();
-        let mut swaps = Vec::new();
-        for (k, v) in fields {
-            match k.name.as_str() {
-                "version" => version = Some(v),
-                "description" => match v.as_str() {
-                    Some(s) => doc.description = Some(s.to_string()),
-                    None => diags.push(Diag::new(v.span, "`description` must be a string")),
-                },
-                "extends" => match v.as_str() {
-                    Some(s) => extends = Some((s.to_string(), v.span)),
-                    None => diags.push(Diag::new(v.span, "`extends` must be a path string, e.g. \"base.ron\"")),
-                },
-                "nodes" => doc.nodes = named_entries(v, &mut diags, "nodes", "node id").into_iter().filter_map(|(id, ids, nv)| node_decl(id, ids, nv, &mut diags)).collect(),
-                "swap" => swaps = named_entries(v, &mut diags, "swap", "node id").into_iter().filter_map(|(id, ids, nv)| node_decl(id, ids, nv, &mut diags)).collect(),
-                "set" => sets = named_entries(v, &mut diags, "set", "`set` target").into_iter().map(|(t, s, v)| (t, s, v.clone())).collect(),
-                "outputs" => {
-                    for (name, span, v) in named_entries(v, &mut diags, "outputs", "output name") {
-                        match conn(v) {
-                            Ok(c) => doc.outputs.push((name, span, c)),
-                            Err(d) => diags.push(d),
-                        }
-                    }
-                }
-                "sweep" => {
-                    for (t, span, v) in named_entries(v, &mut diags, "sweep", "`sweep` target") {
-                        match &v.kind {
-                            SKind::List(items) => doc.sweep.push((t, span, items.clone())),
-                            _ => diags.push(Diag::new(v.span, format!("sweep `{t}` must be a list of values"))),
-                        }
-                    }
-                }
-                other => diags.push(
-                    Diag::new(k.span, format!("unknown document field `{other}`"))
-                        .help("fields are: version, description, extends, nodes, swap, set, outputs, sweep"),
-                ),
-            }
-        }
-        match version.map(|v| &v.kind) {
-            Some(SKind::Int(VERSION)) => {}
-            Some(SKind::Int(n)) => diags.push(Diag::new(
-                version.unwrap().span,
-                format!(
-                    "document version {n} is not supported (this inkgraph reads version {VERSION})"
-                ),
-            )),
-            Some(_) => diags.push(Diag::new(
-                version.unwrap().span,
-                "`version` must be an integer",
-            )),
-            None => diags.push(Diag::new(root.span, "missing `version: 1`")),
-        }
-        let mut seen = std::collections::HashMap::new();
-        for n in &doc.nodes {
-            if let Some(prev) = seen.insert(n.id.clone(), n.id_span) {
-                let _ = prev;
-                diags.push(
-                    Diag::new(n.id_span, format!("node id `{}` appears twice", n.id)).node(&n.id),
-                );
-            }
-        }
+        let f = read_fields(fields, &mut doc, &mut diags);
+        check_version(f.version, root.span, &mut diags);
+        check_unique_ids(&doc, &mut diags);
         if doc.nodes.len() > self.limits.max_nodes {
             diags.push(Diag::new(
                 root.span,
@@ -394,23 +334,10 @@ impl Loader<'_> {
                 ),
             ));
         }
-        if let Some((base, span)) = extends {
-            if depth >= self.limits.max_extends_depth {
-                diags.push(Diag::new(
-                    span,
-                    format!(
-                        "`extends` chain deeper than {} (a loop?)",
-                        self.limits.max_extends_depth
-                    ),
-                ));
-            } else {
-                let base_path = path.parent().unwrap_or(Path::new("")).join(&base);
-                match self.load_depth(&base_path, depth + 1, Some(span)) {
-                    Ok(b) => doc = merge(b, doc, &mut diags),
-                    Err(e) => diags.extend(e),
-                }
-            }
+        if let Some((base, span)) = f.extends {
+            doc = self.extend(doc, path, &base, span, depth, &mut diags);
         }
+        let (swaps, sets) = (f.swaps, f.sets);
         for s in swaps {
             swap_node(&mut doc, s, &mut diags);
         }
@@ -420,6 +347,137 @@ impl Loader<'_> {
             }
         }
         diags.into_result(doc)
+    }
+
+    /// `doc` over the base document `base` (relative to `path`'s folder).
+    fn extend(
+        &mut self,
+        doc: GraphDoc,
+        path: &Path,
+        base: &str,
+        span: Span,
+        depth: usize,
+        diags: &mut Diags,
+    ) -> GraphDoc {
+        if depth >= self.limits.max_extends_depth {
+            diags.push(Diag::new(
+                span,
+                format!(
+                    "`extends` chain deeper than {} (a loop?)",
+                    self.limits.max_extends_depth
+                ),
+            ));
+            return doc;
+        }
+        let base_path = path.parent().unwrap_or(Path::new("")).join(base);
+        match self.load_depth(&base_path, depth + 1, Some(span)) {
+            Ok(b) => merge(b, doc, diags),
+            Err(e) => {
+                diags.extend(e);
+                doc
+            }
+        }
+    }
+}
+
+/// The top-level fields of a document that are applied after its nodes.
+#[derive(Default)]
+struct DocFields<'v> {
+    version: Option<&'v SValue>,
+    extends: Option<(String, Span)>,
+    sets: Vec<(String, Span, SValue)>,
+    swaps: Vec<NodeDecl>,
+}
+
+/// Read every top-level field into `doc`, or into the returned [`DocFields`].
+fn read_fields<'v>(
+    fields: &'v syntax::Fields,
+    doc: &mut GraphDoc,
+    diags: &mut Diags,
+) -> DocFields<'v> {
+    let mut f = DocFields::default();
+    for (k, v) in fields {
+        match k.name.as_str() {
+            "version" => f.version = Some(v),
+            "description" => match v.as_str() {
+                Some(s) => doc.description = Some(s.to_string()),
+                None => diags.push(Diag::new(v.span, "`description` must be a string")),
+            },
+            "extends" => match v.as_str() {
+                Some(s) => f.extends = Some((s.to_string(), v.span)),
+                None => diags.push(Diag::new(
+                    v.span,
+                    "`extends` must be a path string, e.g. \"base.ron\"",
+                )),
+            },
+            "nodes" => doc.nodes = node_decls(v, diags, "nodes"),
+            "swap" => f.swaps = node_decls(v, diags, "swap"),
+            "set" => {
+                f.sets = named_entries(v, diags, "set", "`set` target")
+                    .into_iter()
+                    .map(|(t, s, v)| (t, s, v.clone()))
+                    .collect()
+            }
+            "outputs" => {
+                for (name, span, v) in named_entries(v, diags, "outputs", "output name") {
+                    match conn(v) {
+                        Ok(c) => doc.outputs.push((name, span, c)),
+                        Err(d) => diags.push(d),
+                    }
+                }
+            }
+            "sweep" => {
+                for (t, span, v) in named_entries(v, diags, "sweep", "`sweep` target") {
+                    match &v.kind {
+                        SKind::List(items) => doc.sweep.push((t, span, items.clone())),
+                        _ => diags.push(Diag::new(
+                            v.span,
+                            format!("sweep `{t}` must be a list of values"),
+                        )),
+                    }
+                }
+            }
+            other => diags.push(
+                Diag::new(k.span, format!("unknown document field `{other}`")).help(
+                    "fields are: version, description, extends, nodes, swap, set, outputs, sweep",
+                ),
+            ),
+        }
+    }
+    f
+}
+
+fn node_decls(v: &SValue, diags: &mut Diags, field: &str) -> Vec<NodeDecl> {
+    named_entries(v, diags, field, "node id")
+        .into_iter()
+        .filter_map(|(id, ids, nv)| node_decl(id, ids, nv, diags))
+        .collect()
+}
+
+fn check_version(version: Option<&SValue>, root: Span, diags: &mut Diags) {
+    match version {
+        Some(v) => match v.kind {
+            SKind::Int(VERSION) => {}
+            SKind::Int(n) => diags.push(Diag::new(
+                v.span,
+                format!(
+                    "document version {n} is not supported (this inkgraph reads version {VERSION})"
+                ),
+            )),
+            _ => diags.push(Diag::new(v.span, "`version` must be an integer")),
+        },
+        None => diags.push(Diag::new(root, "missing `version: 1`")),
+    }
+}
+
+fn check_unique_ids(doc: &GraphDoc, diags: &mut Diags) {
+    let mut seen = std::collections::HashSet::new();
+    for n in &doc.nodes {
+        if !seen.insert(n.id.as_str()) {
+            diags.push(
+                Diag::new(n.id_span, format!("node id `{}` appears twice", n.id)).node(&n.id),
+            );
+        }
     }
 }
 

@@ -13,6 +13,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::events::{Event, NodeReport, Status};
+use crate::ix::NodeIx;
 use crate::node::NodeError;
 use crate::plan::Plan;
 use crate::store::Record;
@@ -41,17 +42,17 @@ impl ExecutorKind {
 /// The nodes of a run that must execute, and who waits for whom.
 pub struct Schedule {
     /// In topological order.
-    pub(crate) nodes: Vec<usize>,
+    pub(crate) nodes: Vec<NodeIx>,
     /// Per plan node: how many scheduled nodes it reads.
     pub(crate) waits: Vec<usize>,
     /// Per plan node: the scheduled nodes that read it.
-    pub(crate) users: Vec<Vec<usize>>,
+    pub(crate) users: Vec<Vec<NodeIx>>,
 }
 
 impl Schedule {
     /// `to_run`, in topological order, out of the plan's nodes.
-    pub(crate) fn new(plan: &Plan, to_run: &[usize]) -> Schedule {
-        let n = plan.graph.nodes.len();
+    pub(crate) fn new(plan: &Plan, to_run: &[NodeIx]) -> Schedule {
+        let n = plan.len();
         let mut in_run = vec![false; n];
         for &i in to_run {
             in_run[i] = true;
@@ -59,10 +60,10 @@ impl Schedule {
         let mut waits = vec![0; n];
         let mut users = vec![vec![]; n];
         for &i in to_run {
-            for &(s, _) in plan.graph.nodes[i].inputs.iter().flatten() {
-                if in_run[s] {
+            for s in plan.node(i).sources() {
+                if in_run[s.node] {
                     waits[i] += 1;
-                    users[s].push(i);
+                    users[s.node].push(i);
                 }
             }
         }
@@ -89,7 +90,7 @@ pub struct NodeResult(Result<Done, NodeError>);
 
 impl Job<'_> {
     /// Run node `i`; a panic in the op is its error.
-    pub fn exec(&self, i: usize) -> NodeResult {
+    pub fn exec(&self, i: NodeIx) -> NodeResult {
         let r = catch_unwind(AssertUnwindSafe(|| {
             self.engine
                 .exec_node(self.plan, i, self.slots, self.verify[i].as_ref(), self.opts)
@@ -132,20 +133,20 @@ impl<'a> RunState<'a> {
             cancel,
             emit,
             waits: schedule.waits.clone(),
-            reports: (0..plan.graph.nodes.len()).map(|_| None).collect(),
+            reports: (0..plan.len()).map(|_| None).collect(),
             cancelled: false,
         }
     }
 
     /// Whether node `i` may start now: all its inputs succeeded, and the run
     /// was not stopped.
-    pub fn ready(&self, i: usize) -> bool {
+    pub fn ready(&self, i: NodeIx) -> bool {
         self.waits[i] == 0 && !self.cancel.load(Ordering::Relaxed)
     }
 
     /// The executor is starting node `i`.
-    pub fn start(&self, i: usize) {
-        let node = &self.plan.graph.nodes[i];
+    pub fn start(&self, i: NodeIx) {
+        let node = self.plan.node(i);
         (self.emit)(Event::NodeStart {
             node: node.id.clone(),
             op: node.op.spec().name.to_string(),
@@ -154,7 +155,7 @@ impl<'a> RunState<'a> {
 
     /// Node `i` finished: report it and fill its slot; the users that became
     /// ready (none if it failed).
-    pub fn finish(&mut self, schedule: &Schedule, i: usize, r: NodeResult) -> Vec<usize> {
+    pub fn finish(&mut self, schedule: &Schedule, i: NodeIx, r: NodeResult) -> Vec<NodeIx> {
         let rep = match r.0 {
             Ok(d) => {
                 let rep = NodeReport::new(self.plan, i, d.status).outputs(
@@ -173,7 +174,7 @@ impl<'a> RunState<'a> {
             Err(e) => {
                 let message = e.to_string();
                 (self.emit)(Event::Error {
-                    node: self.plan.graph.nodes[i].id.clone(),
+                    node: self.plan.node(i).id.clone(),
                     message: message.clone(),
                 });
                 NodeReport::new(self.plan, i, Status::Failed).error(message)
@@ -279,9 +280,9 @@ impl Executor for MultiThreaded {
     fn run(&mut self, schedule: &Schedule, job: &Job, state: &mut RunState) {
         let threads = self.threads;
         let pool = self.pool.get_or_insert_with(|| pool(threads));
-        let (tx, rx) = crossbeam_channel::unbounded::<(usize, NodeResult)>();
+        let (tx, rx) = crossbeam_channel::unbounded::<(NodeIx, NodeResult)>();
         pool.in_place_scope(|s| {
-            let spawn = |i: usize, state: &RunState| {
+            let spawn = |i: NodeIx, state: &RunState| {
                 state.start(i);
                 let tx = tx.clone();
                 s.spawn(move |_| {

@@ -22,6 +22,7 @@ pub use node::{Slot, Slots};
 
 use crate::events::{Event, NodeReport, Status, Summary};
 use crate::hash::{ContentId, Hash32};
+use crate::ix::{NodeIx, PortRef};
 use crate::node::{Limits, Purity};
 use crate::plan::Plan;
 use crate::registry::Registry;
@@ -37,7 +38,7 @@ pub struct Engine {
 }
 
 /// Something per (node, output port).
-pub type PortMap<T> = HashMap<(usize, usize), T>;
+pub type PortMap<T> = HashMap<PortRef, T>;
 
 /// How to run a plan.
 #[derive(Clone)]
@@ -45,9 +46,9 @@ pub struct RunOptions {
     /// Worker threads (0: one per core).
     pub threads: usize,
     /// Nodes to re-run even on a cache hit.
-    pub force: Vec<usize>,
+    pub force: Vec<NodeIx>,
     /// Nodes to compute (default: those feeding the named outputs).
-    pub goals: Option<Vec<usize>>,
+    pub goals: Option<Vec<NodeIx>>,
     /// Fraction in [0, 1] of plan-key hits to recompute and compare.
     pub verify_fraction: f64,
     pub limits: Limits,
@@ -159,13 +160,13 @@ impl Engine {
         };
         let goals = opts.goals.clone().unwrap_or_else(|| plan.output_nodes());
         let todo = self.resolve(plan, opts, &goals);
-        let touched: Vec<usize> = plan
+        let touched: Vec<NodeIx> = plan
             .order
             .iter()
             .copied()
             .filter(|&i| todo[i].is_some())
             .collect();
-        let to_run: Vec<usize> = touched
+        let to_run: Vec<NodeIx> = touched
             .iter()
             .copied()
             .filter(|&i| matches!(todo[i], Some(Todo::Run { .. })))
@@ -174,7 +175,7 @@ impl Engine {
             nodes: touched.len(),
             to_run: to_run.len(),
         });
-        let slots = Slots::new(plan.graph.nodes.len());
+        let slots = Slots::new(plan.len());
         let schedule = Schedule::new(plan, &to_run);
         let mut state = RunState::new(plan, &schedule, &slots, &opts.cancel, &emit);
         let verify = serve_cached(plan, todo, &mut state, &slots, &emit);
@@ -214,20 +215,20 @@ impl Engine {
     }
 
     /// Walk back from the goals, stopping at complete plan-key hits.
-    fn resolve(&self, plan: &Plan, opts: &RunOptions, goals: &[usize]) -> Vec<Option<Todo>> {
-        let n = plan.graph.nodes.len();
+    fn resolve(&self, plan: &Plan, opts: &RunOptions, goals: &[NodeIx]) -> Vec<Option<Todo>> {
+        let n = plan.len();
         let mut todo: Vec<Option<Todo>> = (0..n).map(|_| None).collect();
         let mut stack = goals.to_vec();
         while let Some(i) = stack.pop() {
             if todo[i].is_some() {
                 continue;
             }
-            let node = &plan.graph.nodes[i];
+            let node = plan.node(i);
             let cacheable = node.op.spec().purity != Purity::Impure;
             let forced = opts.force.contains(&i);
             let hit = if cacheable && !forced {
                 self.store
-                    .get_record(RecordKind::Plan, &plan.plan_keys[i])
+                    .get_record(RecordKind::Plan, &plan.plan_key(i))
                     .filter(|r| r.outputs.len() == node.op.spec().outputs.len())
                     .filter(|r| self.store.record_complete(r))
                     .filter(|r| self.outputs_load(r))
@@ -235,12 +236,12 @@ impl Engine {
                 None
             };
             match hit {
-                Some(r) if !sampled(&plan.plan_keys[i], opts.verify_fraction) => {
+                Some(r) if !sampled(&plan.plan_key(i), opts.verify_fraction) => {
                     todo[i] = Some(Todo::Cached(r))
                 }
                 verify => {
                     todo[i] = Some(Todo::Run { verify });
-                    stack.extend(node.inputs.iter().flatten().map(|(s, _)| *s));
+                    stack.extend(node.sources().map(|s| s.node));
                 }
             }
         }
@@ -249,7 +250,7 @@ impl Engine {
 
     /// What a run would do, without running: per touched node (topological
     /// order), whether it is a plan-key hit.
-    pub fn dry_run(&self, plan: &Plan, opts: &RunOptions) -> Vec<(usize, bool)> {
+    pub fn dry_run(&self, plan: &Plan, opts: &RunOptions) -> Vec<(NodeIx, bool)> {
         let goals = opts.goals.clone().unwrap_or_else(|| plan.output_nodes());
         let todo = self.resolve(plan, opts, &goals);
         plan.order
@@ -268,8 +269,8 @@ fn serve_cached(
     slots: &Slots,
     emit: &dyn Fn(Event),
 ) -> Vec<Option<Record>> {
-    let mut verify = vec![None; plan.graph.nodes.len()];
-    for (i, t) in todo.into_iter().enumerate() {
+    let mut verify = vec![None; plan.len()];
+    for (i, t) in plan.graph().indices().zip(todo) {
         match t {
             Some(Todo::Cached(r)) => {
                 let bytes = r.sizes.iter().sum();

@@ -8,6 +8,7 @@ use std::time::Instant;
 
 use crate::events::{Event, Status};
 use crate::hash::{ContentId, Hash32};
+use crate::ix::{NodeIx, PortIx, PortRef};
 use crate::node::{Inputs, NodeError, OpSpec, Purity, RunCtx};
 use crate::plan::Plan;
 use crate::store::{Blobs, Record, RecordKind, StoreError};
@@ -40,15 +41,18 @@ impl Slots {
     }
 
     /// Node `i`'s outputs are known.
-    pub fn set(&self, i: usize, slot: Slot) {
-        *self.0[i].lock().unwrap_or_else(|e| e.into_inner()) = Some(slot);
+    pub fn set(&self, i: NodeIx, slot: Slot) {
+        *self.0[i.index()].lock().unwrap_or_else(|e| e.into_inner()) = Some(slot);
     }
 
     /// Output `port` of node `src`: its id and, when in memory, its value.
-    fn get(&self, src: usize, port: usize) -> (ContentId, Option<Value>) {
-        let g = self.0[src].lock().unwrap_or_else(|e| e.into_inner());
+    fn get(&self, src: PortRef) -> (ContentId, Option<Value>) {
+        let g = self.0[src.node.index()]
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
         let s = g.as_ref().expect("inputs complete before their users");
-        (s.ids[port], s.values[port].clone())
+        let p = src.port.index();
+        (s.ids[p], s.values[p].clone())
     }
 
     /// Content ids and in-memory values of every filled (node, port).
@@ -59,9 +63,10 @@ impl Slots {
                 continue;
             };
             for (p, (id, v)) in s.ids.into_iter().zip(s.values).enumerate() {
-                ids.insert((i, p), id);
+                let at = PortRef::new(NodeIx::new(i), PortIx::new(p));
+                ids.insert(at, id);
                 if let Some(v) = v {
-                    values.insert((i, p), v);
+                    values.insert(at, v);
                 }
             }
         }
@@ -103,12 +108,12 @@ impl Engine {
     pub fn exec_node(
         &self,
         plan: &Plan,
-        i: usize,
+        i: NodeIx,
         slots: &Slots,
         verify: Option<&Record>,
         opts: &RunOptions,
     ) -> Result<Done, NodeError> {
-        let spec = plan.graph.nodes[i].op.spec();
+        let spec = plan.node(i).op.spec();
         let (values, ids) = self.gather(plan, i, slots)?;
         let exec_key = plan.key(i, b"exec", &ids);
         let cacheable = spec.purity != Purity::Impure;
@@ -140,15 +145,15 @@ impl Engine {
         })
     }
 
-    fn gather(&self, plan: &Plan, i: usize, slots: &Slots) -> Result<Gathered, NodeError> {
-        let node = &plan.graph.nodes[i];
+    fn gather(&self, plan: &Plan, i: NodeIx, slots: &Slots) -> Result<Gathered, NodeError> {
+        let node = plan.node(i);
         let mut values = Vec::with_capacity(node.inputs.len());
         let mut ids = Vec::with_capacity(node.inputs.len());
         for port in &node.inputs {
             let mut pv = Vec::with_capacity(port.len());
             let mut pi = Vec::with_capacity(port.len());
-            for &(src, out) in port {
-                let (id, v) = slots.get(src, out);
+            for &src in port {
+                let (id, v) = slots.get(src);
                 pv.push(match v {
                     Some(v) => v,
                     None => self.load(&id)?,
@@ -162,8 +167,8 @@ impl Engine {
     }
 
     /// Early cutoff: the exec key's record, when complete, serves the node.
-    fn cutoff(&self, plan: &Plan, i: usize, exec_key: Hash32) -> Result<Option<Done>, NodeError> {
-        let outputs = plan.graph.nodes[i].op.spec().outputs.len();
+    fn cutoff(&self, plan: &Plan, i: NodeIx, exec_key: Hash32) -> Result<Option<Done>, NodeError> {
+        let outputs = plan.node(i).op.spec().outputs.len();
         let Some(r) = self
             .store
             .get_record(RecordKind::Action, &exec_key)
@@ -174,7 +179,7 @@ impl Engine {
             return Ok(None);
         };
         self.store
-            .put_record(RecordKind::Plan, &plan.plan_keys[i], &r)?;
+            .put_record(RecordKind::Plan, &plan.plan_key(i), &r)?;
         Ok(Some(Done {
             status: Status::Cutoff,
             values: vec![],
@@ -189,11 +194,11 @@ impl Engine {
     fn run_op(
         &self,
         plan: &Plan,
-        i: usize,
+        i: NodeIx,
         values: Vec<Vec<Value>>,
         opts: &RunOptions,
     ) -> Result<Vec<Value>, NodeError> {
-        let node = &plan.graph.nodes[i];
+        let node = plan.node(i);
         let spec = node.op.spec();
         let last = Mutex::new(Instant::now());
         let progress = |done: u64, total: u64| {
@@ -222,11 +227,11 @@ impl Engine {
     pub fn ctx<'a>(
         &self,
         plan: &'a Plan,
-        i: usize,
+        i: NodeIx,
         opts: &'a RunOptions,
         progress: &'a (dyn Fn(u64, u64) + Sync),
     ) -> RunCtx<'a> {
-        let node = &plan.graph.nodes[i];
+        let node = plan.node(i);
         let spec = node.op.spec();
         RunCtx {
             node: &node.id,
@@ -265,11 +270,11 @@ impl Engine {
     }
 
     /// Record node `i`'s outputs under its exec key and its plan key.
-    pub fn record(&self, plan: &Plan, i: usize, rec: &Record) -> Result<(), StoreError> {
+    pub fn record(&self, plan: &Plan, i: NodeIx, rec: &Record) -> Result<(), StoreError> {
         self.store
             .put_record(RecordKind::Action, &rec.exec_key, rec)?;
         self.store
-            .put_record(RecordKind::Plan, &plan.plan_keys[i], rec)
+            .put_record(RecordKind::Plan, &plan.plan_key(i), rec)
     }
 }
 

@@ -9,6 +9,7 @@ use std::sync::Arc;
 
 use super::*;
 use crate::doc::{DocLimits, Loader, Sources};
+use crate::ix::{PortIx, PortRef};
 use crate::node::{Inputs, NodeError, Op, OpSpec, PortSpec, RunCtx};
 use crate::params::NoParams;
 use crate::plan::PlanCtx;
@@ -412,7 +413,9 @@ fn both_executors_give_identical_results() {
     assert_eq!(s.ran().len(), 18);
     let j = runs[0].1.graph.index_of("join").unwrap();
     let want: f64 = (0..16).map(|k| 0.5 + k as f64).sum();
-    assert!(matches!(s.out.values[&(j, 0)], Value::Scalar(x) if x == want));
+    assert!(
+        matches!(s.out.values[&PortRef::new(j, PortIx::new(0))], Value::Scalar(x) if x == want)
+    );
     let strip = |l: &Log| -> Vec<(String, Status, Vec<Hash32>)> {
         l.out
             .nodes

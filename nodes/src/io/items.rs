@@ -6,7 +6,7 @@
 
 use inkgraph_graph::plan::expand_files;
 use inkgraph_graph::value::{Depth, SeqShape};
-use inkgraph_graph::{Image, ItemFrames, ItemQuery, NodeError, RunCtx, SeqInfo};
+use inkgraph_graph::{FrameRange, Image, ItemFrames, ItemQuery, NodeError, RunCtx, SeqInfo};
 use rayon::prelude::*;
 
 use super::{image_file, load_frames::Params as LoadFramesParams, video};
@@ -14,7 +14,7 @@ use super::{image_file, load_frames::Params as LoadFramesParams, video};
 /// The files of the output frames, in order, honouring `--frames`, `step` and `max_frames`.
 fn frame_files(
     p: &LoadFramesParams,
-    frames: Option<(usize, usize)>,
+    frames: Option<FrameRange>,
     max_frames: usize,
 ) -> Option<(usize, Vec<std::path::PathBuf>)> {
     let path = p.path.as_path();
@@ -22,7 +22,7 @@ fn frame_files(
         return None;
     }
     let files = expand_files(path).ok()?;
-    let (from, to) = frames.map_or((0, None), |(a, b)| (a, Some(b)));
+    let (from, to) = frames.map_or((0, None), |r| (r.start, Some(r.end)));
     let end = to.unwrap_or(files.len());
     if from >= files.len() || end > files.len() || from >= end {
         return None;

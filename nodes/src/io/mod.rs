@@ -77,7 +77,7 @@ node! {
 
 fn load_frames_run(ctx: &RunCtx, p: &load_frames::Params) -> Result<FrameSeq, NodeError> {
     let path = p.path.as_path();
-    let (from, to) = ctx.frames.map_or((0, None), |(a, b)| (a, Some(b)));
+    let (from, to) = ctx.frames.map_or((0, None), |r| (r.start, Some(r.end)));
     let limit = if p.max_frames == 0 {
         ctx.limits.max_frames
     } else {
