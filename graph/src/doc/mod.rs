@@ -649,56 +649,8 @@ fn node_decl(id: String, id_span: Span, v: &SValue, diags: &mut Diags) -> Option
                 }
                 None => diags.push(Diag::new(fv.span, "`op` must be a string").node(&id)),
             },
-            "params" => match fv.as_struct() {
-                Some((_, ps)) => {
-                    decl.params = ps
-                        .iter()
-                        .map(|(pk, pv)| ParamAssign {
-                            name: pk.name.clone(),
-                            name_span: pk.span,
-                            value: pv.clone(),
-                        })
-                        .collect()
-                }
-                None => diags.push(
-                    Diag::new(
-                        fv.span,
-                        format!(
-                            "`params` must be `(name: value, ..)`, found {}",
-                            fv.kind_name()
-                        ),
-                    )
-                    .node(&id),
-                ),
-            },
-            "inputs" => match fv.as_struct() {
-                Some((_, ins)) => {
-                    for (ik, iv) in ins {
-                        let r = match &iv.kind {
-                            SKind::List(items) => items
-                                .iter()
-                                .map(conn)
-                                .collect::<Result<Vec<_>, _>>()
-                                .map(|c| InputRef::Many(c, iv.span)),
-                            _ => conn(iv).map(InputRef::One),
-                        };
-                        match r {
-                            Ok(r) => decl.inputs.push((ik.name.clone(), ik.span, r)),
-                            Err(d) => diags.push(d.node(&id).field(&ik.name)),
-                        }
-                    }
-                }
-                None => diags.push(
-                    Diag::new(
-                        fv.span,
-                        format!(
-                            "`inputs` must be `(port: \"node.output\", ..)`, found {}",
-                            fv.kind_name()
-                        ),
-                    )
-                    .node(&id),
-                ),
-            },
+            "params" => node_params(&mut decl, fv, diags),
+            "inputs" => node_inputs(&mut decl, fv, diags),
             "comment" | "doc" => {}
             other => diags.push(
                 Diag::new(k.span, format!("unknown node field `{other}`"))
@@ -712,6 +664,63 @@ fn node_decl(id: String, id_span: Span, v: &SValue, diags: &mut Diags) -> Option
         return None;
     }
     Some(decl)
+}
+
+/// A node's `params: (name: value, ..)`.
+fn node_params(decl: &mut NodeDecl, fv: &SValue, diags: &mut Diags) {
+    match fv.as_struct() {
+        Some((_, ps)) => {
+            decl.params = ps
+                .iter()
+                .map(|(pk, pv)| ParamAssign {
+                    name: pk.name.clone(),
+                    name_span: pk.span,
+                    value: pv.clone(),
+                })
+                .collect()
+        }
+        None => diags.push(
+            Diag::new(
+                fv.span,
+                format!(
+                    "`params` must be `(name: value, ..)`, found {}",
+                    fv.kind_name()
+                ),
+            )
+            .node(&decl.id),
+        ),
+    }
+}
+
+/// A node's `inputs: (port: "node.output", ..)`, a port may take a list.
+fn node_inputs(decl: &mut NodeDecl, fv: &SValue, diags: &mut Diags) {
+    let Some((_, ins)) = fv.as_struct() else {
+        diags.push(
+            Diag::new(
+                fv.span,
+                format!(
+                    "`inputs` must be `(port: \"node.output\", ..)`, found {}",
+                    fv.kind_name()
+                ),
+            )
+            .node(&decl.id),
+        );
+        return;
+    };
+    for (ik, iv) in ins {
+        let r = match &iv.kind {
+            SKind::List(items) => items
+                .iter()
+                .map(conn)
+                .collect::<Result<Vec<_>, _>>()
+                .map(|c| InputRef::Many(c, iv.span)),
+            _ => conn(iv).map(InputRef::One),
+        };
+        match r {
+            Ok(r) => decl.inputs.push((ik.name.clone(), ik.span, r)),
+            Err(d) => diags.push(d.node(&decl.id).field(&ik.name)),
+        }
+    }
 }
 
 fn conn(v: &SValue) -> Result<Conn, Diag> {

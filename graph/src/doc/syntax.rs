@@ -360,86 +360,84 @@ impl<'a> Parser<'a> {
     fn paren(&mut self, name: Option<String>, start: usize) -> Result<SValue, SyntaxError> {
         self.pos += 1; // '('
         self.skip_ws()?;
-        if self.peek() == Some(b')') {
+        let kind = if self.peek() == Some(b')') {
             self.pos += 1;
-            return Ok(SValue {
-                kind: SKind::Tuple(name, vec![]),
-                span: self.span(start),
-            });
-        }
-        if self.looks_like_field() {
-            let mut fields: Vec<(SKey, SValue)> = Vec::new();
-            loop {
-                self.skip_ws()?;
-                if self.peek() == Some(b')') {
-                    self.pos += 1;
-                    break;
-                }
-                let kstart = self.pos;
-                if !matches!(self.peek(), Some(c) if c == b'_' || c.is_ascii_alphabetic()) {
-                    return Err(self.err_here(format!(
-                        "expected a field name, found {}",
-                        self.describe_here()
-                    )));
-                }
-                let key = self.ident();
-                let kspan = self.span(kstart);
-                if fields.iter().any(|(k, _)| k.name == key) {
-                    return Err(SyntaxError {
-                        span: kspan,
-                        message: format!("field `{key}` appears twice"),
-                    });
-                }
-                self.expect(b':')?;
-                let v = self.value()?;
-                fields.push((
-                    SKey {
-                        name: key,
-                        span: kspan,
-                    },
-                    v,
-                ));
-                self.skip_ws()?;
-                match self.peek() {
-                    Some(b',') => self.pos += 1,
-                    Some(b')') => {}
-                    _ => {
-                        return Err(self.err_here(format!(
-                            "expected `,` or `)`, found {}",
-                            self.describe_here()
-                        )))
-                    }
-                }
-            }
-            Ok(SValue {
-                kind: SKind::Struct(name, fields),
-                span: self.span(start),
-            })
+            SKind::Tuple(name, vec![])
+        } else if self.looks_like_field() {
+            SKind::Struct(name, self.struct_fields()?)
         } else {
-            let mut items = Vec::new();
-            loop {
-                self.skip_ws()?;
-                if self.peek() == Some(b')') {
-                    self.pos += 1;
-                    break;
-                }
-                items.push(self.value()?);
-                self.skip_ws()?;
-                match self.peek() {
-                    Some(b',') => self.pos += 1,
-                    Some(b')') => {}
-                    _ => {
-                        return Err(self.err_here(format!(
-                            "expected `,` or `)`, found {}",
-                            self.describe_here()
-                        )))
-                    }
-                }
+            SKind::Tuple(name, self.tuple_items()?)
+        };
+        Ok(SValue {
+            kind,
+            span: self.span(start),
+        })
+    }
+
+    /// `name: value, ..)` up to and including the `)`.
+    fn struct_fields(&mut self) -> Result<Vec<(SKey, SValue)>, SyntaxError> {
+        let mut fields: Vec<(SKey, SValue)> = Vec::new();
+        loop {
+            self.skip_ws()?;
+            if self.peek() == Some(b')') {
+                self.pos += 1;
+                return Ok(fields);
             }
-            Ok(SValue {
-                kind: SKind::Tuple(name, items),
-                span: self.span(start),
-            })
+            let kstart = self.pos;
+            if !matches!(self.peek(), Some(c) if c == b'_' || c.is_ascii_alphabetic()) {
+                return Err(self.err_here(format!(
+                    "expected a field name, found {}",
+                    self.describe_here()
+                )));
+            }
+            let key = self.ident();
+            let kspan = self.span(kstart);
+            if fields.iter().any(|(k, _)| k.name == key) {
+                return Err(SyntaxError {
+                    span: kspan,
+                    message: format!("field `{key}` appears twice"),
+                });
+            }
+            self.expect(b':')?;
+            let v = self.value()?;
+            fields.push((
+                SKey {
+                    name: key,
+                    span: kspan,
+                },
+                v,
+            ));
+            self.comma_or_close()?;
+        }
+    }
+
+    /// `value, ..)` up to and including the `)`.
+    fn tuple_items(&mut self) -> Result<Vec<SValue>, SyntaxError> {
+        let mut items = Vec::new();
+        loop {
+            self.skip_ws()?;
+            if self.peek() == Some(b')') {
+                self.pos += 1;
+                return Ok(items);
+            }
+            items.push(self.value()?);
+            self.comma_or_close()?;
+        }
+    }
+
+    /// After an item: a `,` (consumed) or the closing `)` (left).
+    fn comma_or_close(&mut self) -> Result<(), SyntaxError> {
+        self.skip_ws()?;
+        match self.peek() {
+            Some(b',') => {
+                self.pos += 1;
+                Ok(())
+            }
+            Some(b')') => Ok(()),
+            _ => Err(self.err_here(format!(
+                "expected `,` or `)`, found {}",
+                self.describe_here()
+            ))),
         }
     }
 
@@ -470,50 +468,51 @@ impl<'a> Parser<'a> {
             self.pos += 1;
         }
         let neg = self.s[start] == b'-';
-        if self.s[self.pos..].starts_with(b"inf") {
+        let rest = &self.s[self.pos..];
+        let kind = if rest.starts_with(b"inf") {
             self.pos += 3;
-            let v = if neg {
+            SKind::Float(if neg {
                 f64::NEG_INFINITY
             } else {
                 f64::INFINITY
-            };
-            return Ok(SValue {
-                kind: SKind::Float(v),
-                span: self.span(start),
-            });
-        }
-        if self.s[self.pos..].starts_with(b"NaN") {
+            })
+        } else if rest.starts_with(b"NaN") {
             self.pos += 3;
-            return Ok(SValue {
-                kind: SKind::Float(f64::NAN),
-                span: self.span(start),
-            });
+            SKind::Float(f64::NAN)
+        } else if rest.starts_with(b"0x") || rest.starts_with(b"0b") || rest.starts_with(b"0o") {
+            SKind::Int(self.radix_int(start, neg)?)
+        } else {
+            self.decimal(start)?
+        };
+        Ok(SValue {
+            kind,
+            span: self.span(start),
+        })
+    }
+
+    /// `0x..`, `0b..` or `0o..` (the sign already read).
+    fn radix_int(&mut self, start: usize, neg: bool) -> Result<i64, SyntaxError> {
+        let radix = match self.s[self.pos + 1] {
+            b'x' => 16,
+            b'b' => 2,
+            _ => 8,
+        };
+        self.pos += 2;
+        let ds = self.pos;
+        while matches!(self.peek(), Some(c) if c.is_ascii_hexdigit() || c == b'_') {
+            self.pos += 1;
         }
-        if self.s[self.pos..].starts_with(b"0x")
-            || self.s[self.pos..].starts_with(b"0b")
-            || self.s[self.pos..].starts_with(b"0o")
-        {
-            let radix = match self.s[self.pos + 1] {
-                b'x' => 16,
-                b'b' => 2,
-                _ => 8,
-            };
-            self.pos += 2;
-            let ds = self.pos;
-            while matches!(self.peek(), Some(c) if c.is_ascii_hexdigit() || c == b'_') {
-                self.pos += 1;
-            }
-            let digits: String = self.text[ds..self.pos]
-                .chars()
-                .filter(|c| *c != '_')
-                .collect();
-            let v = i64::from_str_radix(&digits, radix)
-                .map_err(|e| self.err_at(start, format!("invalid integer: {e}")))?;
-            return Ok(SValue {
-                kind: SKind::Int(if neg { -v } else { v }),
-                span: self.span(start),
-            });
-        }
+        let digits: String = self.text[ds..self.pos]
+            .chars()
+            .filter(|c| *c != '_')
+            .collect();
+        let v = i64::from_str_radix(&digits, radix)
+            .map_err(|e| self.err_at(start, format!("invalid integer: {e}")))?;
+        Ok(if neg { -v } else { v })
+    }
+
+    /// A decimal integer or float from `start` (sign included).
+    fn decimal(&mut self, start: usize) -> Result<SKind, SyntaxError> {
         let mut is_float = false;
         while let Some(c) = self.peek() {
             match c {
@@ -537,21 +536,13 @@ impl<'a> Parser<'a> {
             .filter(|c| *c != '_')
             .collect();
         if is_float {
-            let v: f64 = lit
-                .parse()
-                .map_err(|_| self.err_at(start, format!("invalid number `{lit}`")))?;
-            Ok(SValue {
-                kind: SKind::Float(v),
-                span: self.span(start),
-            })
+            lit.parse()
+                .map(SKind::Float)
+                .map_err(|_| self.err_at(start, format!("invalid number `{lit}`")))
         } else {
-            let v: i64 = lit
-                .parse()
-                .map_err(|_| self.err_at(start, format!("invalid integer `{lit}`")))?;
-            Ok(SValue {
-                kind: SKind::Int(v),
-                span: self.span(start),
-            })
+            lit.parse()
+                .map(SKind::Int)
+                .map_err(|_| self.err_at(start, format!("invalid integer `{lit}`")))
         }
     }
 
@@ -569,47 +560,50 @@ impl<'a> Parser<'a> {
             self.pos += c.len_utf8();
             match c {
                 '"' => return Ok(out),
-                '\\' => {
-                    let e = self.text[self.pos..]
-                        .chars()
-                        .next()
-                        .ok_or_else(|| self.err_at(start, "unterminated string"))?;
-                    self.pos += e.len_utf8();
-                    match e {
-                        'n' => out.push('\n'),
-                        't' => out.push('\t'),
-                        'r' => out.push('\r'),
-                        '0' => out.push('\0'),
-                        '\\' => out.push('\\'),
-                        '"' => out.push('"'),
-                        '\'' => out.push('\''),
-                        'u' => {
-                            let esc = self.pos - 2;
-                            if self.peek() != Some(b'{') {
-                                return Err(self.err_at(esc, "expected `{` after \\u"));
-                            }
-                            let close = self.text[self.pos..]
-                                .find('}')
-                                .ok_or_else(|| self.err_at(esc, "unterminated \\u{..} escape"))?;
-                            let hex = &self.text[self.pos + 1..self.pos + close];
-                            let ch = u32::from_str_radix(hex, 16)
-                                .ok()
-                                .and_then(char::from_u32)
-                                .ok_or_else(|| self.err_at(esc, "invalid \\u{..} escape"))?;
-                            out.push(ch);
-                            self.pos += close + 1;
-                        }
-                        other => {
-                            return Err(self.err_at(
-                                self.pos - 1 - other.len_utf8(),
-                                format!("unknown escape `\\{other}`"),
-                            ))
-                        }
-                    }
-                }
+                '\\' => out.push(self.escape(start)?),
                 c => out.push(c),
             }
         }
+    }
+
+    /// The character an escape after `\\` stands for (string starting at `start`).
+    fn escape(&mut self, start: usize) -> Result<char, SyntaxError> {
+        let e = self.text[self.pos..]
+            .chars()
+            .next()
+            .ok_or_else(|| self.err_at(start, "unterminated string"))?;
+        self.pos += e.len_utf8();
+        Ok(match e {
+            'n' => '\n',
+            't' => '\t',
+            'r' => '\r',
+            '0' => '\0',
+            '\\' => '\\',
+            '"' => '"',
+            '\'' => '\'',
+            'u' => {
+                let esc = self.pos - 2;
+                if self.peek() != Some(b'{') {
+                    return Err(self.err_at(esc, "expected `{` after \\u"));
+                }
+                let close = self.text[self.pos..]
+                    .find('}')
+                    .ok_or_else(|| self.err_at(esc, "unterminated \\u{..} escape"))?;
+                let hex = &self.text[self.pos + 1..self.pos + close];
+                let ch = u32::from_str_radix(hex, 16)
+                    .ok()
+                    .and_then(char::from_u32)
+                    .ok_or_else(|| self.err_at(esc, "invalid \\u{..} escape"))?;
+                self.pos += close + 1;
+                ch
+            }
+            other => {
+                return Err(self.err_at(
+                    self.pos - 1 - other.len_utf8(),
+                    format!("unknown escape `\\{other}`"),
+                ))
+            }
+        })
     }
 
     fn raw_string(&mut self) -> Result<String, SyntaxError> {
