@@ -15,43 +15,9 @@ use inkgraph_register::dense::demons::{register_demons, DemonsParams};
 use inkgraph_register::dense::synthetic::{smooth_field, textured_pair};
 use inkgraph_register::dense::{register_dense, DenseParams};
 use inkgraph_register::morph::{nway_morph, MorphParams};
-use inkgraph_register::warp::{warp_by_field, Field, WarpOptions};
+use inkgraph_register::picture::{strip, to_rgb as grey_to_rgb, wheel};
+use inkgraph_register::warp::{warp_by_field, WarpOptions};
 use std::path::{Path, PathBuf};
-
-/// Hue-saturation wheel: direction to hue, length / `max` to saturation, value 1.
-fn wheel(f: &Field, max: f32) -> Raster {
-    Raster::from_fn(f.width, f.height, 3, |x, y, px| {
-        let d = f.at(x, y);
-        let s = (d[0].hypot(d[1]) / max).min(1.0);
-        let h = (d[1].atan2(d[0]) / std::f32::consts::TAU).rem_euclid(1.0) * 6.0;
-        let c = |n: f32| {
-            let k = (n + h) % 6.0;
-            1.0 - s * (k.min(4.0 - k).clamp(0.0, 1.0))
-        };
-        px.copy_from_slice(&[c(5.0), c(3.0), c(1.0)]);
-    })
-}
-
-fn grey_to_rgb(r: &Raster) -> Raster {
-    Raster::from_fn(r.width, r.height, 3, |x, y, px| px.fill(r.get(x, y, 0)))
-}
-
-/// Side by side with a 4-pixel white gap.
-fn strip(parts: &[Raster]) -> Raster {
-    let h = parts.iter().map(|p| p.height).max().unwrap_or(0);
-    let w: usize = parts.iter().map(|p| p.width + 4).sum::<usize>() - 4;
-    let mut out = Raster::filled(w, h, &[1.0, 1.0, 1.0]);
-    let mut x0 = 0;
-    for p in parts {
-        for y in 0..p.height {
-            for x in 0..p.width {
-                out.pixel_mut(x0 + x, y).copy_from_slice(p.pixel(x, y));
-            }
-        }
-        x0 += p.width + 4;
-    }
-    out
-}
 
 fn save(dir: &Path, name: &str, r: &Raster) {
     let path = dir.join(name);

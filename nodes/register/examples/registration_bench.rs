@@ -3,12 +3,9 @@
 //!
 //! `cargo run --release -p inkgraph-register --example registration_bench -- [RUNS]`
 
-#[path = "../tests/pencil/mod.rs"]
-mod pencil;
-
 use inkgraph_register::arap::{self, ArapParams};
 use inkgraph_register::quadratic::{self, QuadraticParams};
-use pencil::*;
+use inkgraph_register::synthetic::*;
 use std::time::Instant;
 
 fn median(mut v: Vec<f64>) -> f64 {

@@ -4,83 +4,27 @@
 //!
 //! `cargo run --release -p inkgraph-register --example registration_pictures -- OUT_DIR`
 
-#[path = "../tests/pencil/mod.rs"]
-mod pencil;
-
 use inkgraph_raster::Filter;
 use inkgraph_raster::Raster;
 use inkgraph_register::arap::{self, ArapParams, Layer, RegisteredLattice};
+use inkgraph_register::picture::{self, draw_edges, mesh_edges};
 use inkgraph_register::quadratic::{self, QuadraticParams};
-use pencil::*;
+use inkgraph_register::synthetic::*;
 use std::path::Path;
 
-/// Grey target with the ink of `overlay` (a one-channel drawing) in red, upscaled ×2.
-fn overlay(target: &Raster, ink: &Raster) -> Raster {
-    let rgb = Raster::from_fn(target.width, target.height, 3, |x, y, p| {
-        let t = 0.35 + 0.65 * target.get(x, y, 0);
-        let a = (1.0 - ink.get(x, y, 0)).clamp(0.0, 1.0);
-        p[0] = t * (1.0 - a) + a * 0.85;
-        p[1] = t * (1.0 - a) + a * 0.1;
-        p[2] = t * (1.0 - a) + a * 0.1;
-    });
-    upscale(&rgb, 2)
-}
-
-fn upscale(img: &Raster, k: usize) -> Raster {
-    Raster::from_fn(img.width * k, img.height * k, img.channels, |x, y, p| {
-        p.copy_from_slice(img.pixel(x / k, y / k))
-    })
-}
-
-/// Draws a segment (already in output pixels) in `colour`.
-fn line(img: &mut Raster, a: P, b: P, colour: [f32; 3]) {
-    let n = ((b[0] - a[0]).abs().max((b[1] - a[1]).abs()).ceil() as usize).max(1);
-    for i in 0..=n {
-        let t = i as f64 / n as f64;
-        let (x, y) = (
-            (a[0] + t * (b[0] - a[0])).round(),
-            (a[1] + t * (b[1] - a[1])).round(),
-        );
-        if x >= 0.0 && y >= 0.0 && (x as usize) < img.width && (y as usize) < img.height {
-            img.pixel_mut(x as usize, y as usize)
-                .copy_from_slice(&colour);
-        }
-    }
-}
-
-/// The deformed lattice of `reg` over `canvas` (already ×2).
+/// The deformed lattice of `reg` (its squares) over `canvas` (already ×2).
 fn draw_lattice(canvas: &mut Raster, reg: &RegisteredLattice, colour: [f32; 3]) {
-    let s = |p: P| [2.0 * p[0] + 0.5, 2.0 * p[1] + 0.5];
-    for c in &reg.lattice.cells {
-        for k in 0..4 {
-            let (a, b) = (reg.deformed[c[k]], reg.deformed[c[(k + 1) % 4]]);
-            line(canvas, s(a), s(b), colour);
-        }
-    }
+    let (rest, deformed, tris) = reg.mesh();
+    let tris: Vec<[u32; 3]> = tris.iter().map(|t| t.map(|i| i as u32)).collect();
+    draw_edges(canvas, deformed, &mesh_edges(rest, &tris, true), 2, colour);
 }
 
-/// The source ink carried through a point map (forward splat of ink pixels).
+fn overlay(target: &Raster, ink: &Raster) -> Raster {
+    picture::overlay(target, ink, 2)
+}
+
 fn splat(source: &Raster, map: impl Fn(P) -> Option<P>) -> Raster {
-    let mut out = Raster::filled(source.width, source.height, &[1.0]);
-    for y in 0..source.height {
-        for x in 0..source.width {
-            let v = source.get(x, y, 0);
-            if v < 0.8 {
-                if let Some(q) = map([x as f64, y as f64]) {
-                    let (qx, qy) = (q[0].round(), q[1].round());
-                    if qx >= 0.0
-                        && qy >= 0.0
-                        && (qx as usize) < out.width
-                        && (qy as usize) < out.height
-                    {
-                        let o = out.pixel_mut(qx as usize, qy as usize);
-                        o[0] = o[0].min(v);
-                    }
-                }
-            }
-        }
-    }
-    out
+    picture::splat(source, source.width, source.height, map)
 }
 
 fn save(img: &Raster, dir: &Path, name: &str) {

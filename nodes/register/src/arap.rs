@@ -31,7 +31,7 @@ mod solve;
 
 pub use lattice::{Lattice, Located};
 pub use prefilter::{prefilter, Prefilter};
-pub use solve::{register, register_layered};
+pub use solve::{register, register_layered, register_layered_with_progress};
 
 /// The pushing phase's schedule, shared with the quadratic registration.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -136,6 +136,18 @@ pub fn register_dense(
     mask: Option<&Raster>,
     params: &DenseParams,
 ) -> Result<Field, RegisterError> {
+    register_dense_with_progress(fixed, moving, mask, params, &|_, _| {})
+}
+
+/// [`register_dense`] reporting `progress(done, total)` after every pyramid level
+/// (`total` is the number of levels).
+pub fn register_dense_with_progress(
+    fixed: &Raster,
+    moving: &Raster,
+    mask: Option<&Raster>,
+    params: &DenseParams,
+    progress: &(dyn Fn(u64, u64) + Sync),
+) -> Result<Field, RegisterError> {
     check_pair(fixed, moving, mask)?;
     params.validate()?;
     let levels = pyramid::levels_for(fixed.width, fixed.height, params.levels, params.spacing);
@@ -154,6 +166,7 @@ pub fn register_dense(
             Some(c) => pyramid::upsample_field(&c, f.width, f.height),
         };
         field = Some(register_level(f, m, &w.data, base, params));
+        progress((levels - l) as u64, levels as u64);
     }
     Ok(field.expect("at least one level"))
 }

@@ -13,14 +13,18 @@
 //! | [`morph`] | n-way morph | Lee, Wolberg, Shin 1998 |
 //! | [`nway_arap`] | N-way ARAP interpolation | Baxter, Barla, Anjyo 2009 |
 //! | [`warp`] | backward warps by mesh, quadratic or dense field; triangle rasterization | utility |
+//! | [`picture`] | readable pictures: ink over the target, lattices, colour wheels, strips | utility |
+//! | [`synthetic`] | generated pencil drawings under known warps (tests, examples, nodes) | utility |
 
 pub mod arap;
 pub mod dense;
 mod error;
 pub mod morph;
 pub mod nway_arap;
+pub mod picture;
 pub mod polar;
 pub mod quadratic;
+pub mod synthetic;
 pub mod warp;
 
 pub use error::RegisterError;

@@ -10,7 +10,7 @@
 
 mod register;
 
-pub use register::{register, QuadraticParams, QuadraticRegistration};
+pub use register::{register, register_with_progress, QuadraticParams, QuadraticRegistration};
 
 use crate::RegisterError;
 use inkgraph_raster::{Filter, Raster};

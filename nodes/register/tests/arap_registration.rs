@@ -2,12 +2,10 @@
 //! (ToonSynth §3.1) and pins. The drawings are redrawn under known smooth ARAP-like maps.
 //! Parameters were set on seeds 1–3; the assertions run on seeds 20 and up.
 
-mod pencil;
-
 use inkgraph_raster::Raster;
 use inkgraph_register::arap::{self, ArapParams, Junction, Layer, Pin, RegisteredLattice};
 use inkgraph_register::RegisterError;
-use pencil::*;
+use inkgraph_register::synthetic::*;
 
 pub fn mean_error(reg: &RegisteredLattice, truth: impl Fn(P) -> P) -> f64 {
     let n = reg.deformed.len() as f64;

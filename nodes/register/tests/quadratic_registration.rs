@@ -2,12 +2,10 @@
 //! at 256², redrawn under a known quadratic with squash and stretch up to ±40 %, bend and
 //! twist. Parameters were set on seeds 1–3; the assertions run on seeds 10–15.
 
-mod pencil;
-
 use inkgraph_raster::Raster;
 use inkgraph_register::quadratic::{self, NewtonOptions, Quadratic, QuadraticParams};
 use inkgraph_register::RegisterError;
-use pencil::*;
+use inkgraph_register::synthetic::*;
 
 fn outline_rms(d: &Quadratic, truth: &Quadratic, outline: &[P]) -> f64 {
     let s: f64 = outline

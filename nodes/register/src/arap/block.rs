@@ -151,21 +151,24 @@ pub fn ssd_surface(
     }
     let side = (2 * h + 1) as usize;
     let ds = (2 * r + 1) as usize;
+    // The block's inside samples and their offsets in the window, in row-major order.
+    let (vals, offs): (Vec<f32>, Vec<usize>) = (0..side * side)
+        .filter(|&k| block.inside[k])
+        .map(|k| (block.values[k], (k / side) * ws + k % side))
+        .unzip();
+    // For each row of shifts, all `ds` shifts at once: each inside sample adds its squared
+    // difference to every shift of the row (contiguous in the window, so the inner loop
+    // vectorizes). Every shift still sums its samples in row-major order, in f64, so the
+    // result is the same as summing shift by shift.
     let mut out = vec![0.0f64; ds * ds];
     for dy in 0..ds {
-        for dx in 0..ds {
-            let mut s = 0.0f64;
-            for j in 0..side {
-                let row = (j + dy) * ws + dx;
-                for i in 0..side {
-                    let k = j * side + i;
-                    if block.inside[k] {
-                        let e = (block.values[k] - win[row + i]) as f64;
-                        s += e * e;
-                    }
-                }
+        let acc = &mut out[dy * ds..(dy + 1) * ds];
+        for (&v, &o) in vals.iter().zip(&offs) {
+            let row = &win[dy * ws + o..dy * ws + o + ds];
+            for (a, &w) in acc.iter_mut().zip(row) {
+                let e = (v - w) as f64;
+                *a += e * e;
             }
-            out[dy * ds + dx] = s;
         }
     }
     out
@@ -231,6 +234,49 @@ pub fn argmin(surf: &[f64], radius: usize, subpixel: bool) -> BlockMatch {
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    /// The former loop: shift by shift, each summing its inside samples in row-major order.
+    fn shift_by_shift(
+        block: &SourceBlock,
+        target: &Raster,
+        centre: [f64; 2],
+        frame: [[f64; 2]; 2],
+        radius: usize,
+    ) -> Vec<f64> {
+        let (h, r) = (block.half as i64, radius as i64);
+        let wr = h + r;
+        let ws = (2 * wr + 1) as usize;
+        let mut win = vec![0.0f32; ws * ws];
+        let mut px = [0.0f32];
+        for j in 0..ws {
+            for i in 0..ws {
+                let v = [i as f64 - wr as f64, j as f64 - wr as f64];
+                let p = frame_point(centre, frame, v);
+                sample_bilinear(target, p[0] as f32, p[1] as f32, &mut px);
+                win[j * ws + i] = px[0];
+            }
+        }
+        let side = (2 * h + 1) as usize;
+        let ds = (2 * r + 1) as usize;
+        let mut out = vec![0.0f64; ds * ds];
+        for dy in 0..ds {
+            for dx in 0..ds {
+                let mut s = 0.0f64;
+                for j in 0..side {
+                    let row = (j + dy) * ws + dx;
+                    for i in 0..side {
+                        let k = j * side + i;
+                        if block.inside[k] {
+                            let e = (block.values[k] - win[row + i]) as f64;
+                            s += e * e;
+                        }
+                    }
+                }
+                out[dy * ds + dx] = s;
+            }
+        }
+        out
+    }
 
     /// Deliberately naive: for every shift, sample every block pixel's target position
     /// afresh and sum; pick the minimum by scanning shifts ordered by length.
@@ -307,6 +353,27 @@ mod tests {
                 prop_assert_eq!(got.shift, d);
                 prop_assert!((got.ssd - ssd).abs() <= 1e-9 * ssd.max(1.0));
             }
+        }
+
+        /// The row-at-once surface is bit-identical to summing shift by shift (so the
+        /// registrations' results did not change with it).
+        #[test]
+        fn the_surface_is_bit_identical_to_the_shift_by_shift_sum(
+            vals in proptest::collection::vec(0u8..=255, 64),
+            tvals in proptest::collection::vec(0u8..=255, 64),
+            mvals in proptest::collection::vec(0u8..4, 64),
+            cx in 0.0f64..15.0, cy in 0.0f64..15.0, tx in -2.0f64..17.0, ty in -2.0f64..17.0,
+            angle in -1.0f64..1.0, half in 0usize..6, radius in 0usize..7,
+        ) {
+            let src = image(16, 16, &vals);
+            let tgt = image(16, 16, &tvals);
+            let mask = Raster::from_fn(16, 16, 1, |x, y, p| p[0] = (mvals[(y * 16 + x) % 64] > 0) as u8 as f32);
+            let block = SourceBlock::new(&src, &mask, [cx, cy], half);
+            let (s, c) = angle.sin_cos();
+            let frame = [[c, -s], [s, c]];
+            let a = ssd_surface(&block, &tgt, [tx, ty], frame, radius);
+            let b = shift_by_shift(&block, &tgt, [tx, ty], frame, radius);
+            prop_assert_eq!(a.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), b.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
         }
     }
 

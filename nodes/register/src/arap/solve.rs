@@ -115,6 +115,19 @@ pub fn register_layered(
     params: &ArapParams,
     pins: &[Pin],
 ) -> Result<Vec<RegisteredLattice>, RegisterError> {
+    register_layered_with_progress(layers, junctions, params, pins, &|_, _| {})
+}
+
+/// [`register_layered`] reporting `progress(done, total)` after every push/regularize
+/// iteration: `total` is levels × iterations, and a level that stops early counts all its
+/// iterations as done.
+pub fn register_layered_with_progress(
+    layers: &[Layer],
+    junctions: &[Junction],
+    params: &ArapParams,
+    pins: &[Pin],
+    progress: &(dyn Fn(u64, u64) + Sync),
+) -> Result<Vec<RegisteredLattice>, RegisterError> {
     params.push.validate()?;
     if layers.is_empty() {
         return Err(RegisterError::Invalid {
@@ -154,7 +167,9 @@ pub fn register_layered(
         .collect();
     let levels = prep.iter().map(|p| p.source.len()).min().unwrap_or(1);
     let push = &params.push;
+    let total = (levels * push.iterations) as u64;
     for level in (0..levels).rev() {
+        let done_before = ((levels - 1 - level) * push.iterations) as u64;
         let blocks: Vec<Vec<SourceBlock>> = prep
             .iter()
             .map(|p| {
@@ -231,7 +246,11 @@ pub fn register_layered(
             if change < CONVERGED {
                 break;
             }
+            if k + 1 < push.iterations {
+                progress(done_before + k as u64 + 1, total);
+            }
         }
+        progress(done_before + push.iterations as u64, total);
     }
     Ok(prep
         .into_iter()

@@ -42,6 +42,18 @@ pub fn register_demons(
     mask: Option<&Raster>,
     params: &DemonsParams,
 ) -> Result<Field, RegisterError> {
+    register_demons_with_progress(fixed, moving, mask, params, &|_, _| {})
+}
+
+/// [`register_demons`] reporting `progress(done, total)` after every pyramid level
+/// (`total` is the number of levels).
+pub fn register_demons_with_progress(
+    fixed: &Raster,
+    moving: &Raster,
+    mask: Option<&Raster>,
+    params: &DemonsParams,
+    progress: &(dyn Fn(u64, u64) + Sync),
+) -> Result<Field, RegisterError> {
     check_pair(fixed, moving, mask)?;
     if params.levels == 0 || params.iterations == 0 {
         return Err(RegisterError::Param {
@@ -73,6 +85,7 @@ pub fn register_demons(
             smooth(&mut u, params.sigma);
         }
         field = Some(u);
+        progress((levels - l) as u64, levels as u64);
     }
     Ok(field.expect("at least one level"))
 }

@@ -59,6 +59,19 @@ pub fn register(
     params: &QuadraticParams,
     pins: &[([f64; 2], [f64; 2])],
 ) -> Result<QuadraticRegistration, RegisterError> {
+    register_with_progress(source, mask, target, params, pins, &|_, _| {})
+}
+
+/// [`register`] reporting `progress(done, total)` after every push/fit iteration: `total`
+/// is levels × iterations, and a level that stops early counts all its iterations as done.
+pub fn register_with_progress(
+    source: &Raster,
+    mask: &Raster,
+    target: &Raster,
+    params: &QuadraticParams,
+    pins: &[([f64; 2], [f64; 2])],
+    progress: &(dyn Fn(u64, u64) + Sync),
+) -> Result<QuadraticRegistration, RegisterError> {
     params.push.validate()?;
     if !(params.pin_weight.is_finite() && params.pin_weight > 0.0) {
         return Err(RegisterError::Invalid {
@@ -80,7 +93,9 @@ pub fn register(
     let mut d = Quadratic::identity();
     let mut pushed = points.clone();
     let mut informative = vec![false; points.len()];
+    let total = (levels * push.iterations) as u64;
     for level in (0..levels).rev() {
+        let done_before = ((levels - 1 - level) * push.iterations) as u64;
         let blocks: Vec<SourceBlock> = points
             .par_iter()
             .map(|&q| SourceBlock::new(&src[level], &msk[level], to_level(q, level), push.block))
@@ -166,7 +181,11 @@ pub fn register(
             if change < CONVERGED {
                 break;
             }
+            if k + 1 < push.iterations {
+                progress(done_before + k as u64 + 1, total);
+            }
         }
+        progress(done_before + push.iterations as u64, total);
     }
     Ok(QuadraticRegistration {
         d,

@@ -1,9 +1,8 @@
-//! The ground-truth cases shared by the tests and the examples.
-#![allow(dead_code)]
+//! The ground-truth cases shared by the tests, the examples and the `register.example` node.
 
 use super::*;
 use inkgraph_raster::Raster;
-use inkgraph_register::quadratic::Quadratic;
+use crate::quadratic::Quadratic;
 
 pub struct QuadCase {
     pub source: Raster,

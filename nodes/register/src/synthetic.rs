@@ -1,7 +1,7 @@
-//! Generated pencil drawings with known deformations, for the registration tests and
-//! examples: polylines stroked with a grainy pencil, mapped through a known forward map
-//! before stroking (so the target is drawn, not resampled, as an artist would redraw it).
-#![allow(dead_code)]
+//! Generated pencil drawings with known deformations, for the registration tests, the
+//! examples and the `register.example` node: polylines stroked with a grainy pencil, and
+//! targets made by warping them through a known forward map with its own Newton inverse
+//! (so the pencil grain moves with the drawing). Utility; no paper.
 
 mod cases;
 pub use cases::*;
