@@ -64,7 +64,11 @@ pub fn line(img: &mut Raster, a: [f64; 2], b: [f64; 2], colour: [f32; 3]) {
 
 /// The unique edges of `triangles`, in first-seen order; with `axis_aligned`, only those
 /// horizontal or vertical in `rest` (a lattice's squares without their diagonals).
-pub fn mesh_edges(rest: &[[f64; 2]], triangles: &[[u32; 3]], axis_aligned: bool) -> Vec<[usize; 2]> {
+pub fn mesh_edges(
+    rest: &[[f64; 2]],
+    triangles: &[[u32; 3]],
+    axis_aligned: bool,
+) -> Vec<[usize; 2]> {
     let mut seen = std::collections::HashSet::new();
     let mut out = Vec::new();
     for t in triangles {

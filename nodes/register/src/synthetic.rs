@@ -89,12 +89,13 @@ pub fn warp_by(img: &Raster, f: impl Fn(P) -> P, fill: f32) -> Raster {
 /// A small deterministic generator (splitmix64).
 pub struct Rng(pub u64);
 impl Rng {
-    pub fn next(&mut self) -> f64 {
+    /// Uniform in [0, 1).
+    pub fn unit(&mut self) -> f64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         hash01(self.0 as i64, 17, 3)
     }
     pub fn range(&mut self, a: f64, b: f64) -> f64 {
-        a + (b - a) * self.next()
+        a + (b - a) * self.unit()
     }
 }
 

@@ -4,8 +4,8 @@
 
 use inkgraph_raster::Raster;
 use inkgraph_register::arap::{self, ArapParams, Junction, Layer, Pin, RegisteredLattice};
-use inkgraph_register::RegisterError;
 use inkgraph_register::synthetic::*;
+use inkgraph_register::RegisterError;
 
 pub fn mean_error(reg: &RegisteredLattice, truth: impl Fn(P) -> P) -> f64 {
     let n = reg.deformed.len() as f64;

@@ -4,8 +4,8 @@
 
 use inkgraph_raster::Raster;
 use inkgraph_register::quadratic::{self, NewtonOptions, Quadratic, QuadraticParams};
-use inkgraph_register::RegisterError;
 use inkgraph_register::synthetic::*;
+use inkgraph_register::RegisterError;
 
 fn outline_rms(d: &Quadratic, truth: &Quadratic, outline: &[P]) -> f64 {
     let s: f64 = outline

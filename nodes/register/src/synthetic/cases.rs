@@ -1,8 +1,8 @@
 //! The ground-truth cases shared by the tests, the examples and the `register.example` node.
 
 use super::*;
-use inkgraph_raster::Raster;
 use crate::quadratic::Quadratic;
+use inkgraph_raster::Raster;
 
 pub struct QuadCase {
     pub source: Raster,
@@ -20,7 +20,7 @@ pub fn random_truth(rng: &mut Rng) -> Quadratic {
     let th = rng.range(-0.3, 0.3);
     let phi = rng.range(0.0, std::f64::consts::PI);
     let mag = rng.range(0.25, 0.4);
-    let k = if rng.next() < 0.5 {
+    let k = if rng.unit() < 0.5 {
         1.0 + mag
     } else {
         1.0 - mag
