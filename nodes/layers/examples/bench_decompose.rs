@@ -106,9 +106,11 @@ fn main() {
         }
     });
     let mp = KmMixParams::default();
-    report("Kubelka-Munk mixing", &mut || {
-        for p in frames.windows(2) {
-            km_mix_decompose_into(&p[0], &p[1], &mp, &mut pd).unwrap();
+    let mut mix = MixLayer::<f32>::filled(frames[0].width(), frames[0].height(), [0.0; 6]).unwrap();
+    report("Kubelka-Munk mixing (App. C)", &mut || {
+        let mut st = KmMixState::from_first_frame(&frames[0]).unwrap();
+        for f in &frames[1..] {
+            st.push(f, &mp, &mut mix).unwrap();
         }
     });
     let mut bytes = (0, 0);

@@ -4,9 +4,9 @@
 
 use crate::closest_paint::{closest_paint_into, ClosestPaintParams, ClosestPaintReport};
 use crate::error::{LayersError, Result};
-use crate::image::{at_frame, check_size, KmLayer, RgbImage, RgbaLayer};
+use crate::image::{at_frame, check_size, KmLayer, MixLayer, RgbImage, RgbaLayer};
 use crate::km::km_decompose_into;
-use crate::km_mix::{km_mix_decompose_into, KmMixParams};
+use crate::km_mix::{KmMixParams, KmMixState};
 use crate::pd::{small_alpha_into, SmallAlphaParams};
 use crate::store::{LayerModel, LayerStack};
 
@@ -19,7 +19,7 @@ pub enum Method {
     ClosestPaint(ClosestPaintParams),
     /// Kubelka-Munk layering, maximum transmittance (§4).
     KubelkaMunk,
-    /// Kubelka-Munk mixing (supplement).
+    /// Kubelka-Munk mixing, minimal change of absorption and scattering (thesis App. C).
     KubelkaMunkMix(KmMixParams),
 }
 
@@ -41,6 +41,9 @@ pub struct Decomposition {
     pub stack: LayerStack,
     /// CLOSEST-PAINT reports (empty for other methods).
     pub reports: Vec<ClosestPaintReport>,
+    /// Kubelka-Munk mixing: channel samples without an exact solution, moved to the
+    /// reflectance floor ([`crate::km_mix::MixStep::Clamped`]); 0 for other methods.
+    pub mix_clamped: usize,
 }
 
 /// Streaming decomposition: feed consecutive frame pairs one at a time, so a
@@ -53,6 +56,9 @@ pub struct Decomposer {
     reports: Vec<ClosestPaintReport>,
     pd: RgbaLayer<f32>,
     km: Option<KmLayer<f32>>,
+    /// Mixing: the running state (from the first `before`) and the layer buffer.
+    mix: Option<(Option<KmMixState>, MixLayer<f32>)>,
+    mix_clamped: usize,
 }
 
 impl Decomposer {
@@ -60,6 +66,11 @@ impl Decomposer {
     pub fn new(method: Method, width: usize, height: usize) -> Result<Self> {
         let km = if method.model() == LayerModel::KubelkaMunk {
             Some(KmLayer::<f32>::filled(width, height, [0.0; 6])?)
+        } else {
+            None
+        };
+        let mix = if method.model() == LayerModel::KubelkaMunkMix {
+            Some((None, MixLayer::<f32>::filled(width, height, [0.0; 6])?))
         } else {
             None
         };
@@ -71,11 +82,15 @@ impl Decomposer {
             reports: Vec::new(),
             pd: RgbaLayer::<f32>::filled(width, height, [0.0; 4])?,
             km,
+            mix,
+            mix_clamped: 0,
         })
     }
 
     /// Decompose the pair (frame `k` = `before`, frame `k + 1` = `after`) into the
-    /// layer of painting time `k`. Errors name the frame.
+    /// layer of painting time `k`. Errors name the frame. Mixing keeps a running state:
+    /// only the first pushed `before` is read (it starts the state), and pairs must come
+    /// in video order.
     pub fn push(&mut self, before: &RgbImage<f32>, after: &RgbImage<f32>, k: usize) -> Result<()> {
         for (f, i) in [(before, k), (after, k + 1)] {
             check_size(
@@ -104,7 +119,13 @@ impl Decomposer {
                 .reports
                 .push(closest_paint_into(b, a, p, &mut self.pd).map_err(tag)?),
             Method::KubelkaMunkMix(p) => {
-                km_mix_decompose_into(b, a, p, &mut self.pd).map_err(tag)?
+                if let Some((state, layer)) = self.mix.as_mut() {
+                    if state.is_none() {
+                        *state = Some(KmMixState::from_first_frame(b).map_err(tag)?);
+                    }
+                    let st = state.as_mut().expect("state set above");
+                    self.mix_clamped += st.push(a, p, layer).map_err(tag)?;
+                }
             }
             Method::KubelkaMunk => {
                 if let Some(km) = self.km.as_mut() {
@@ -112,10 +133,16 @@ impl Decomposer {
                 }
             }
         }
-        match self.km.as_ref() {
-            Some(l) => self.stack.push(l, k as f64),
-            None => self.stack.push(&self.pd, k as f64),
+        match (self.km.as_ref(), self.mix.as_ref()) {
+            (Some(l), _) => self.stack.push(l, k as f64),
+            (_, Some((_, l))) => self.stack.push(l, k as f64),
+            _ => self.stack.push(&self.pd, k as f64),
         }
+    }
+
+    /// The layers decomposed so far.
+    pub fn stack(&self) -> &LayerStack {
+        &self.stack
     }
 
     /// The stack and the CLOSEST-PAINT reports.
@@ -123,6 +150,7 @@ impl Decomposer {
         Decomposition {
             stack: self.stack,
             reports: self.reports,
+            mix_clamped: self.mix_clamped,
         }
     }
 }

@@ -58,11 +58,16 @@ fn check_mask(stack: &LayerStack, mask: Option<&Mask>) -> Result<()> {
 
 fn paint_model(stack: &LayerStack, edit: &'static str) -> Result<()> {
     match stack.model() {
-        LayerModel::PorterDuff | LayerModel::KubelkaMunkMix => Ok(()),
+        LayerModel::PorterDuff => Ok(()),
         LayerModel::KubelkaMunk => Err(LayersError::Unsupported {
             edit,
             model: "Kubelka-Munk layering",
             reason: "its layers have per-channel R and T but no paint colour to replace",
+        }),
+        LayerModel::KubelkaMunkMix => Err(LayersError::Unsupported {
+            edit,
+            model: "Kubelka-Munk mixing",
+            reason: "its layers add per-channel absorption and scattering, no paint colour",
         }),
     }
 }

@@ -3,7 +3,7 @@
 //! Frames are [`RgbImage`] (interleaved RGB in `[0, 1]`, `width * height * 3`). Porter-Duff
 //! layers are [`RgbaLayer`] (straight, i.e. not premultiplied, paint RGB + alpha), Kubelka-Munk
 //! layering layers are [`KmLayer`] (per channel reflectance `R` then transmittance `T`), and
-//! Kubelka-Munk mixing layers are [`MixLayer`] (paint reflectance RGB + concentration).
+//! Kubelka-Munk mixing layers are [`MixLayer`] (the new paint's absorption and scattering).
 
 use crate::error::{LayersError, Result};
 use crate::real::Real;
@@ -22,8 +22,9 @@ pub type RgbImage<T = f32> = Raster<T, 3>;
 pub type RgbaLayer<T = f32> = Raster<T, 4>;
 /// A Kubelka-Munk layering layer: `[R_r, R_g, R_b, T_r, T_g, T_b]` per pixel.
 pub type KmLayer<T = f32> = Raster<T, 6>;
-/// A Kubelka-Munk mixing layer: paint reflectance RGB and mixing concentration `c`, per pixel.
-pub type MixLayer<T = f32> = Raster<T, 4>;
+/// A Kubelka-Munk mixing layer (thesis App. C): `[ΔK_r, ΔK_g, ΔK_b, ΔS_r, ΔS_g, ΔS_b]` per
+/// pixel, added to the running absorption and scattering ([`crate::km_mix`]).
+pub type MixLayer<T = f32> = Raster<T, 6>;
 
 impl<T: Real, const C: usize> Raster<T, C> {
     /// Wraps a buffer; `input` names it in errors. Fails on zero size or wrong length.

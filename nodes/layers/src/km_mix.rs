@@ -1,201 +1,302 @@
-//! Kubelka-Munk *mixing* layers: the new paint mixes with the (wet) paint beneath instead of
-//! lying over it (Tan et al. 2015, supplemental material, "Kubelka-Munk mixing").
+//! Kubelka-Munk *mixing* layers: the new paint mixes into the paint already on the canvas
+//! instead of lying over it (Tan et al. 2015, supplement "Kubelka-Munk Mixing Parameters",
+//! thesis Appendix C).
 //!
-//! **What is implemented** (our reading of the supplement, stated exactly). Both the canvas
-//! and the paint are treated as opaque (infinitely thick) Kubelka-Munk media, whose
-//! reflectance `x` fixes the absorption/scattering ratio `q = K/S = (1 − x)² / (2x)`, with
-//! inverse `x = R∞(q) = 1 + q − √(q² + 2q) = 1 / (1 + q + √(q² + 2q))` (the latter form is
-//! used: no cancellation). Duncan's mixing rule makes `K` and `S` concentration-weighted
-//! sums; with equal scattering this is linear in `q`:
+//! **Model** (App. C). In a homogeneous opaque mixture the absorption and scattering are the
+//! concentration-weighted sums `K̄ = Σ cᵢKᵢ`, `S̄ = Σ cᵢSᵢ` (Duncan 1940), and the
+//! reflectance obeys `K̄/S̄ = (1 − R)²/(2R)`, so `R = R∞(K̄, S̄) = S̄/(S̄ + K̄ + √(K̄² + 2K̄S̄))`
+//! ([`reflectance_from_ks`]: `1 + q − √(q² + 2q)` without cancellation). Per pixel and
+//! channel the state of the painting is `(K̄, S̄)`; a mixing layer pixel is the new paint's
+//! `[ΔK_r, ΔK_g, ΔK_b, ΔS_r, ΔS_g, ΔS_b]` (all `≥ 0`), added to the state.
 //!
-//! `q(A) = c q(p) + (1 − c) q(B)`, concentration `c ∈ [0, 1]`, paint reflectance `p`.
+//! **First frame** (App. C: "either `c K = 1` or `c S = 1`"). [`state_from_reflectance`]:
+//! `S̄ = 1, K̄ = q(R)` where `q(R) ≤ 1` (`R ≥ 2 − √3`), else `K̄ = 1, S̄ = 1/q(R)`; so `R = 0`
+//! gives `(1, 0)` and `R = 1` gives `(0, 1)` (one of the two must be zero there), and both
+//! values stay in `[0, 1]`.
 //!
-//! A mixing layer pixel is `[p_r, p_g, p_b, c]`. Decomposition mirrors SMALL-ALPHA in
-//! `q`-space (the most translucent, i.e. smallest-concentration, mix): per channel the
-//! paint must satisfy `q(p) ∈ [0, q_max]` with `q_max = q(min_paint_reflectance)` (a
-//! reflectance floor is needed: a perfectly black paint has `q = ∞` and would darken with
-//! vanishing concentration). So `c ≥ (q_B − q_A)/q_B` when the channel brightens and
-//! `c ≥ (q_A − q_B)/(q_hi − q_B)` when it darkens, `q_hi = max(q_max, q_A)`; `c` is the largest
-//! bound and `q(p) = q_B + (q_A − q_B)/c`. A black canvas channel (`B = 0`, `q_B = ∞`) can only
-//! be changed by `c = 1` (then `p = A`).
+//! **Smallest change** (App. C). For a new reflectance `R` the solutions lie on the line
+//! `ΔK + K̄ = (ΔS + S̄)(1 − R)²/(2R)` of non-negative slope, so the minimiser of `ΔK + ΔS`
+//! (and of each) is the non-negative intercept. With `d = S̄(1 − R)² − 2R K̄`:
+//! `d > 0` (darker): `ΔS = 0, ΔK = d/(2R) = S̄(1 − R)²/(2R) − K̄`;
+//! `d < 0` (brighter): `ΔK = 0, ΔS = −d/(1 − R)² = K̄·2R/(1 − R)² − S̄`; `d = 0`: no change.
+//! Computing the sign from `d` handles `R = 0` and `R = 1` exactly: `R = 0` is reached
+//! (with no change) only when `S̄ = 0`, `R = 1` only when `K̄ = 0`; otherwise there is no
+//! solution ("a 100 % reflective pixel can never become 0 % reflective"). There
+//! ([`MixStep::Clamped`]) the target is moved to the nearest reachable reflectance in
+//! `[ε, 1 − ε]`, `ε = KmMixParams::reflectance_floor`, and the pixel is counted. Very small
+//! or large `R` need very large `ΔK`/`ΔS`: "this additive mixing model can only approximate
+//! completely opaque paint ... via a very large c".
+//!
+//! **Precision.** Layers are stored as `f32`; [`KmMixState::push`] adds the *stored* (`f32`)
+//! deltas to its `f64` state, so replaying the layers from the first frame's state
+//! ([`crate::composite::composite_range`]) reproduces the decomposer's state bit for bit.
+
+use rayon::prelude::*;
 
 use crate::error::{check_param, Result};
-use crate::image::{apply_layer_in_place, check_pair, map_pair_into, MixLayer, RgbImage};
+use crate::image::{MixLayer, RgbImage, ROWS_PER_CHUNK};
 use crate::real::Real;
 
-/// `K/S` of an opaque medium of reflectance `x`: `(1 − x)²/(2x)` (`∞` at `x = 0`).
+/// Values per mixing-layer pixel: `ΔK` (RGB) then `ΔS` (RGB).
+pub const MIX_CHANNELS: usize = 6;
+
+/// `(1 − R)²/(2R)`, the `K/S` of an opaque medium of reflectance `R` (`∞` at `R = 0`).
 #[inline]
-pub fn ks_from_reflectance(x: f64) -> f64 {
-    if x <= 0.0 {
+pub fn ks_ratio(r: f64) -> f64 {
+    if r <= 0.0 {
         f64::INFINITY
     } else {
-        (1.0 - x) * (1.0 - x) / (2.0 * x)
+        (1.0 - r) * (1.0 - r) / (2.0 * r)
     }
 }
 
-/// Reflectance of an opaque medium of `K/S = q`: `1/(1 + q + √(q² + 2q))` (0 at `q = ∞`).
+/// Reflectance of an opaque mixture with absorption `k` and scattering `s` (not both 0):
+/// `s/(s + k + √(k² + 2ks))`, i.e. `1 + q − √(q² + 2q)` at `q = k/s` without cancellation;
+/// `0` when `s = 0`, `1` when `k = 0`.
 #[inline]
-pub fn reflectance_from_ks(q: f64) -> f64 {
-    if q.is_infinite() {
-        0.0
+pub fn reflectance_from_ks(k: f64, s: f64) -> f64 {
+    if k <= 0.0 {
+        return 1.0;
+    }
+    s / (s + k + (k * k + 2.0 * k * s).sqrt())
+}
+
+/// The first frame's `(K̄, S̄)` for reflectance `r` (module docs: `S̄ = 1` or `K̄ = 1`).
+#[inline]
+pub fn state_from_reflectance(r: f64) -> (f64, f64) {
+    let r = r.clamp(0.0, 1.0);
+    let q = ks_ratio(r);
+    if q <= 1.0 {
+        (q, 1.0)
     } else {
-        1.0 / (1.0 + q + (q * q + 2.0 * q).sqrt())
+        (1.0, 1.0 / q)
     }
 }
 
-/// Mixes one channel: `R∞(c q(p) + (1 − c) q(b))` (module docs).
+/// The outcome of one mixing step of one channel.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MixStep {
+    /// The minimal non-negative `(ΔK, ΔS)` giving the target exactly.
+    Exact(f64, f64),
+    /// No solution (`R = 0` with `S̄ > 0`, `R = 1` with `K̄ > 0`, or a target outside
+    /// `[ε, 1 − ε]`): the minimal change to the nearest reachable reflectance in `[ε, 1 − ε]`.
+    Clamped(f64, f64),
+}
+
+impl MixStep {
+    /// `(ΔK, ΔS)`.
+    pub fn deltas(self) -> (f64, f64) {
+        match self {
+            MixStep::Exact(k, s) | MixStep::Clamped(k, s) => (k, s),
+        }
+    }
+}
+
+/// The intercept of App. C for state `(k, s)` and target `r` (module docs), without the
+/// floor: `None` when there is no solution.
 #[inline]
-pub fn mix_channel(p: f64, c: f64, b: f64) -> f64 {
-    if c <= 0.0 {
-        return b;
+pub fn min_change(k: f64, s: f64, r: f64) -> Option<(f64, f64)> {
+    let d = s * (1.0 - r) * (1.0 - r) - 2.0 * r * k;
+    if d > 0.0 {
+        // darker: more absorption (r = 0 leaves d = s > 0: no solution)
+        (r > 0.0).then(|| (d / (2.0 * r), 0.0))
+    } else if d < 0.0 {
+        // brighter: more scattering (r = 1 leaves d = −2k < 0: no solution)
+        (r < 1.0).then(|| (0.0, -d / ((1.0 - r) * (1.0 - r))))
+    } else {
+        Some((0.0, 0.0))
     }
-    if c >= 1.0 {
-        return p;
-    }
-    let qb = ks_from_reflectance(b);
-    let qp = ks_from_reflectance(p);
-    reflectance_from_ks(c * qp + (1.0 - c) * qb)
 }
 
-/// Mixing-layer composite of one pixel `[p_rgb, c]` onto `before`.
+/// One channel's mixing step with the reflectance floor `eps` (module docs).
 #[inline]
-pub fn mix_over_pixel<T: Real>(before: [T; 3], layer: &[T]) -> [T; 3] {
-    let c = layer[3].to_f64();
-    let mut out = [T::ZERO; 3];
-    for k in 0..3 {
-        out[k] = T::from_f64(mix_channel(layer[k].to_f64(), c, before[k].to_f64()));
+pub fn mix_step(k: f64, s: f64, r: f64, eps: f64) -> MixStep {
+    if (eps..=1.0 - eps).contains(&r) || (r < eps && s == 0.0) || (r > 1.0 - eps && k == 0.0) {
+        if let Some((dk, ds)) = min_change(k, s, r) {
+            return MixStep::Exact(dk, ds);
+        }
     }
-    out
+    let (dk, ds) = min_change(k, s, r.clamp(eps, 1.0 - eps)).unwrap_or((0.0, 0.0));
+    MixStep::Clamped(dk, ds)
 }
 
-/// Composites a Kubelka-Munk mixing layer onto `before` (module docs).
-pub fn composite_km_mix<T: Real>(before: &RgbImage<T>, layer: &MixLayer<T>) -> Result<RgbImage<T>> {
-    let mut out = before.clone();
-    composite_km_mix_in_place(&mut out, layer)?;
-    Ok(out)
-}
-
-/// In-place [`composite_km_mix`].
-pub fn composite_km_mix_in_place<T: Real>(
-    canvas: &mut RgbImage<T>,
-    layer: &MixLayer<T>,
-) -> Result<()> {
-    layer.check_same_size("layer", canvas, "canvas")?;
-    layer.check_unit("layer")?;
-    apply_layer_in_place(canvas, layer, mix_over_pixel);
-    Ok(())
-}
-
-/// Parameters of [`km_mix_decompose`].
+/// Parameters of the mixing decomposition.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct KmMixParams {
-    /// Darkest paint reflectance allowed (per channel), bounding `K/S`. Default `1/255`
-    /// (one 8-bit level above black).
-    pub min_paint_reflectance: f64,
+    /// `ε`: where a target reflectance has no exact solution (module docs) it is moved into
+    /// `[ε, 1 − ε]`. Default `1e-6` (below any 16-bit level).
+    pub reflectance_floor: f64,
 }
 
 impl Default for KmMixParams {
     fn default() -> Self {
         Self {
-            min_paint_reflectance: 1.0 / 255.0,
+            reflectance_floor: 1e-6,
         }
     }
 }
 
-/// Smallest-concentration mixing layer pixel `[p_rgb, c]` for one before/after pixel
-/// (module docs). `q_max = q(min_paint_reflectance)`.
+/// The running `(K̄, S̄)` of every pixel and channel of a mixing decomposition: created
+/// from the first frame, then fed one frame after another.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KmMixState {
+    width: usize,
+    height: usize,
+    /// `[K̄_r, K̄_g, K̄_b, S̄_r, S̄_g, S̄_b]` per pixel.
+    ks: Vec<f64>,
+}
+
+impl KmMixState {
+    /// The state of the first frame (module docs); values must be finite, in `[0, 1]`.
+    pub fn from_first_frame<T: Real>(first: &RgbImage<T>) -> Result<Self> {
+        first.check_unit("frame 0")?;
+        let mut ks = vec![0.0; first.len_pixels() * MIX_CHANNELS];
+        state_rows(first.data(), &mut ks);
+        Ok(KmMixState {
+            width: first.width(),
+            height: first.height(),
+            ks,
+        })
+    }
+
+    /// `[K̄_rgb, S̄_rgb]` per pixel.
+    pub fn ks(&self) -> &[f64] {
+        &self.ks
+    }
+
+    /// The reflectance image of the current state.
+    pub fn reflectance<T: Real>(&self) -> RgbImage<T> {
+        let mut d = vec![T::ZERO; self.width * self.height * 3];
+        reflectance_rows(&self.ks, &mut d);
+        RgbImage::from_vec("mixing state", self.width, self.height, d)
+            .expect("state has a valid size")
+    }
+
+    /// Decomposes the next frame: writes the minimal-change layer into `out` (rounded to
+    /// `f32`), adds it to the state, and returns the number of channel samples that had
+    /// no exact solution ([`MixStep::Clamped`]).
+    pub fn push<T: Real>(
+        &mut self,
+        after: &RgbImage<T>,
+        params: &KmMixParams,
+        out: &mut MixLayer<f32>,
+    ) -> Result<usize> {
+        check_param("reflectance_floor", params.reflectance_floor, 0.0, 0.25)?;
+        after.check_unit("after")?;
+        let w = self.width;
+        crate::image::check_size(
+            "after",
+            after.width(),
+            after.height(),
+            "frame 0",
+            w,
+            self.height,
+        )?;
+        crate::image::check_size("out", out.width(), out.height(), "frame 0", w, self.height)?;
+        let eps = params.reflectance_floor;
+        let chunk = ROWS_PER_CHUNK * w;
+        let clamped: usize = self
+            .ks
+            .par_chunks_mut(chunk * MIX_CHANNELS)
+            .zip(out.data_mut().par_chunks_mut(chunk * MIX_CHANNELS))
+            .zip(after.data().par_chunks(chunk * 3))
+            .map(|((ks, o), a)| {
+                let mut n = 0;
+                for ((st, lo), px) in ks
+                    .chunks_exact_mut(MIX_CHANNELS)
+                    .zip(o.chunks_exact_mut(MIX_CHANNELS))
+                    .zip(a.chunks_exact(3))
+                {
+                    for c in 0..3 {
+                        let step = mix_step(st[c], st[3 + c], px[c].to_f64(), eps);
+                        n += matches!(step, MixStep::Clamped(..)) as usize;
+                        let (dk, ds) = step.deltas();
+                        let (dk, ds) = (dk as f32, ds as f32);
+                        lo[c] = dk;
+                        lo[3 + c] = ds;
+                        st[c] += dk as f64;
+                        st[3 + c] += ds as f64;
+                    }
+                }
+                n
+            })
+            .sum();
+        Ok(clamped)
+    }
+}
+
+/// `(K̄, S̄)` of a row of reflectances (`rgb.len() / 3` pixels) into `ks`.
+pub(crate) fn state_rows<T: Real>(rgb: &[T], ks: &mut [f64]) {
+    for (px, st) in rgb.chunks_exact(3).zip(ks.chunks_exact_mut(MIX_CHANNELS)) {
+        for c in 0..3 {
+            let (k, s) = state_from_reflectance(px[c].to_f64());
+            st[c] = k;
+            st[3 + c] = s;
+        }
+    }
+}
+
+/// Reflectances of a row of states into `rgb`.
+pub(crate) fn reflectance_rows<T: Real>(ks: &[f64], rgb: &mut [T]) {
+    for (px, st) in rgb.chunks_exact_mut(3).zip(ks.chunks_exact(MIX_CHANNELS)) {
+        for c in 0..3 {
+            px[c] = T::from_f64(reflectance_from_ks(st[c], st[3 + c]));
+        }
+    }
+}
+
+/// Adds one stored mixing pixel `[ΔK_rgb, ΔS_rgb]` to a state pixel.
 #[inline]
-pub fn km_mix_pixel(before: [f64; 3], after: [f64; 3], q_max: f64) -> [f64; 4] {
-    let mut qa = [0.0; 3];
-    let mut qb = [0.0; 3];
-    let mut c: f64 = 0.0;
-    for k in 0..3 {
-        let (b, a) = (before[k], after[k]);
-        qa[k] = ks_from_reflectance(a);
-        qb[k] = ks_from_reflectance(b);
-        let bound = if a == b {
-            0.0
-        } else if b <= 0.0 {
-            1.0
-        } else if qa[k] < qb[k] {
-            (qb[k] - qa[k]) / qb[k]
-        } else {
-            let hi = q_max.max(qa[k]);
-            if hi.is_infinite() {
-                1.0
-            } else {
-                (qa[k] - qb[k]) / (hi - qb[k])
-            }
-        };
-        c = c.max(bound);
+pub(crate) fn add_pixel(state: &mut [f64], vals: &[f32]) {
+    for (s, &v) in state.iter_mut().zip(vals) {
+        *s += v as f64;
     }
-    let c = c.min(1.0);
-    if !(c > 0.0) {
-        return [0.0; 4];
-    }
-    if c >= 1.0 {
-        return [after[0], after[1], after[2], 1.0];
-    }
-    let mut out = [0.0, 0.0, 0.0, c];
-    for k in 0..3 {
-        out[k] = if after[k] == before[k] {
-            // Unconstrained channel: the paint equal to the canvas keeps it unchanged.
-            before[k]
-        } else {
-            reflectance_from_ks((qb[k] + (qa[k] - qb[k]) / c).max(0.0)).clamp(0.0, 1.0)
-        };
-    }
-    out
 }
 
-/// Kubelka-Munk mixing decomposition of a frame pair (module docs; Tan et al. 2015,
-/// supplemental material).
+/// Mixing decomposition of a whole video held in memory: the state of frame 0, then one
+/// layer per frame. Returns the layers and the clamped-sample count (module docs).
 pub fn km_mix_decompose<T: Real>(
-    before: &RgbImage<T>,
-    after: &RgbImage<T>,
+    frames: &[RgbImage<T>],
     params: &KmMixParams,
-) -> Result<MixLayer<T>> {
-    let mut out = MixLayer::from_vec(
-        "layer",
-        before.width(),
-        before.height(),
-        vec![T::ZERO; before.len_pixels() * 4],
-    )?;
-    km_mix_decompose_into(before, after, params, &mut out)?;
-    Ok(out)
+) -> Result<(Vec<MixLayer<f32>>, usize)> {
+    let Some(first) = frames.first() else {
+        return Ok((Vec::new(), 0));
+    };
+    let mut st = KmMixState::from_first_frame(first)?;
+    let mut layers = Vec::with_capacity(frames.len().saturating_sub(1));
+    let mut clamped = 0;
+    for (k, f) in frames.iter().enumerate().skip(1) {
+        let mut l = MixLayer::<f32>::filled(f.width(), f.height(), [0.0; 6])?;
+        clamped += st
+            .push(f, params, &mut l)
+            .map_err(|e| crate::image::at_frame(e, k))?;
+        layers.push(l);
+    }
+    Ok((layers, clamped))
 }
 
-/// [`km_mix_decompose`] writing into a caller-owned layer.
-pub fn km_mix_decompose_into<T: Real>(
-    before: &RgbImage<T>,
-    after: &RgbImage<T>,
-    params: &KmMixParams,
-    out: &mut MixLayer<T>,
-) -> Result<()> {
-    check_param(
-        "min_paint_reflectance",
-        params.min_paint_reflectance,
-        1e-12,
-        1.0,
-    )?;
-    check_pair(before, after)?;
-    out.check_same_size("out", before, "before")?;
-    let q_max = ks_from_reflectance(params.min_paint_reflectance);
-    map_pair_into(before, after, out, |b, a| {
-        if b == a {
-            return [T::ZERO; 4];
+/// The paint colour of a mixing pixel, per channel the reflectance of the new paint alone,
+/// `R∞(ΔK, ΔS)` (`0` where the pixel is empty).
+#[inline]
+pub fn paint_colour(vals: &[f32]) -> [f32; 3] {
+    let mut p = [0.0f32; 3];
+    for c in 0..3 {
+        let (k, s) = (vals[c] as f64, vals[3 + c] as f64);
+        if k > 0.0 || s > 0.0 {
+            p[c] = reflectance_from_ks(k, s) as f32;
         }
-        let v = km_mix_pixel(
-            [b[0].to_f64(), b[1].to_f64(), b[2].to_f64()],
-            [a[0].to_f64(), a[1].to_f64(), a[2].to_f64()],
-            q_max,
-        );
-        [
-            T::from_f64(v[0]),
-            T::from_f64(v[1]),
-            T::from_f64(v[2]),
-            T::from_f64(v[3]),
-        ]
-    });
-    Ok(())
+    }
+    p
+}
+
+/// How much paint a mixing pixel adds, as a share in `[0, 1)`: `m/(1 + m)` with `m` the
+/// largest per-channel `ΔK + ΔS`, relative to the first frame's unit amount (module docs).
+#[inline]
+pub fn amount_share(vals: &[f32]) -> f32 {
+    let m = (0..3).map(|c| vals[c] + vals[3 + c]).fold(0.0f32, f32::max);
+    if m > 0.0 {
+        m / (1.0 + m)
+    } else {
+        0.0
+    }
 }

@@ -7,7 +7,7 @@
 //! - [`mod@closest_paint`]: Porter-Duff CLOSEST-PAINT with the 3×3 weighted least squares and the
 //!   quantization-correcting projection (§4);
 //! - [`km`]: Kubelka-Munk layering and its maximum-transmittance closed form (§4);
-//! - [`km_mix`]: the Kubelka-Munk mixing variant (supplement);
+//! - [`km_mix`]: Kubelka-Munk mixing, minimal change of absorption and scattering (thesis App. C);
 //! - [`decompose`]: whole-video decomposition into a layer stack;
 //! - [`store`]: sparse RLE + bounding-box layer store with a byte encoding;
 //! - [`composite`]: compositing any range of stored layers over a canvas;
@@ -40,7 +40,7 @@ pub mod volume;
 pub use closest_paint::{
     closest_paint, closest_paint_into, estimate_paint, ClosestPaintParams, ClosestPaintReport,
 };
-pub use composite::{composite_range, composite_range_in_place};
+pub use composite::{composite_range, composite_range_in_place, Replayer};
 pub use decompose::{decompose_video, Decomposer, Decomposition, Method};
 pub use edits::{
     clone_layer, erase, gradient_by_time, hue_shift, move_layer, recolor, GradientStop, TimeRange,
@@ -48,7 +48,7 @@ pub use edits::{
 pub use error::{LayersError, Result};
 pub use image::{KmLayer, Mask, MixLayer, Raster, RgbImage, RgbaLayer};
 pub use km::{composite_km, km_decompose, km_decompose_into};
-pub use km_mix::{composite_km_mix, km_mix_decompose, km_mix_decompose_into, KmMixParams};
+pub use km_mix::{km_mix_decompose, KmMixParams, KmMixState, MixStep};
 pub use pd::{composite_over, small_alpha, small_alpha_into, SmallAlphaParams};
 pub use real::Real;
 pub use select::{

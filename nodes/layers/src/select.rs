@@ -5,7 +5,7 @@
 //! laid down: the visibility-weighted mean of the painting times of the layers covering it,
 //! `τ = Σ_k w_k t_k / Σ_k w_k` with `w_k = o_k Π_{j>k} (1 − o_j)` (`o` = the layer pixel's
 //! [`LayerModel::opacity`]); `Σ_k w_k` is the pixel's *coverage*. The visible paint colour is
-//! weighted the same way (paint RGB for Porter-Duff/mixing layers, `R` for Kubelka-Munk).
+//! weighted the same way ([`LayerModel::paint`]).
 
 use rayon::prelude::*;
 
@@ -87,8 +87,9 @@ impl Acc {
         let k = 1.0 - o;
         self.t = k * self.t + o * time;
         self.w = k * self.w + o;
+        let paint = model.paint(px);
         for c in 0..3 {
-            self.p[c] = k * self.p[c] + o * px[c] as f64;
+            self.p[c] = k * self.p[c] + o * paint[c] as f64;
         }
     }
     fn value(&self, layers: Vec<Pick>) -> TemporalValue {

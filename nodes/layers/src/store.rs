@@ -25,7 +25,7 @@ pub enum LayerModel {
     PorterDuff,
     /// Kubelka-Munk layering: `[R_rgb, T_rgb]` (§4).
     KubelkaMunk,
-    /// Kubelka-Munk mixing: `[p_rgb, c]` (supplement; [`crate::km_mix`]).
+    /// Kubelka-Munk mixing: `[ΔK_rgb, ΔS_rgb]` (thesis App. C; [`crate::km_mix`]).
     KubelkaMunkMix,
 }
 
@@ -33,8 +33,8 @@ impl LayerModel {
     /// Values per pixel (4, 6, 4).
     pub const fn channels(self) -> usize {
         match self {
-            LayerModel::PorterDuff | LayerModel::KubelkaMunkMix => 4,
-            LayerModel::KubelkaMunk => 6,
+            LayerModel::PorterDuff => 4,
+            LayerModel::KubelkaMunk | LayerModel::KubelkaMunkMix => 6,
         }
     }
     /// Human-readable name.
@@ -48,15 +48,17 @@ impl LayerModel {
     /// The identity (empty) pixel.
     pub const fn identity(self) -> &'static [f32] {
         match self {
-            LayerModel::PorterDuff | LayerModel::KubelkaMunkMix => &[0.0; 4],
+            LayerModel::PorterDuff => &[0.0; 4],
             LayerModel::KubelkaMunk => &[0.0, 0.0, 0.0, 1.0, 1.0, 1.0],
+            LayerModel::KubelkaMunkMix => &[0.0; 6],
         }
     }
     /// True when the pixel values are the identity (module docs).
     #[inline]
     pub fn is_empty_pixel(self, px: &[f32]) -> bool {
         match self {
-            LayerModel::PorterDuff | LayerModel::KubelkaMunkMix => !(px[3] > 0.0),
+            LayerModel::PorterDuff => !(px[3] > 0.0),
+            LayerModel::KubelkaMunkMix => px[..6].iter().all(|&v| !(v > 0.0)),
             LayerModel::KubelkaMunk => {
                 px[0] == 0.0
                     && px[1] == 0.0
@@ -68,27 +70,38 @@ impl LayerModel {
         }
     }
     /// How strongly a pixel covers what is below, in `[0, 1]`: alpha (Porter-Duff),
-    /// concentration (mixing), `1 − mean(T²)` (Kubelka-Munk: the light passing the layer
-    /// twice).
+    /// `1 − mean(T²)` (Kubelka-Munk: the light passing the layer twice), the share of the
+    /// added paint (mixing, [`crate::km_mix::amount_share`]).
     #[inline]
     pub fn opacity(self, px: &[f32]) -> f32 {
         match self {
-            LayerModel::PorterDuff | LayerModel::KubelkaMunkMix => px[3],
+            LayerModel::PorterDuff => px[3],
+            LayerModel::KubelkaMunkMix => crate::km_mix::amount_share(px),
             LayerModel::KubelkaMunk => 1.0 - (px[3] * px[3] + px[4] * px[4] + px[5] * px[5]) / 3.0,
+        }
+    }
+    /// The colour a pixel paints: the paint RGB (Porter-Duff), `R` (Kubelka-Munk layering),
+    /// the new paint's own reflectance (mixing, [`crate::km_mix::paint_colour`]).
+    #[inline]
+    pub fn paint(self, px: &[f32]) -> [f32; 3] {
+        match self {
+            LayerModel::PorterDuff | LayerModel::KubelkaMunk => [px[0], px[1], px[2]],
+            LayerModel::KubelkaMunkMix => crate::km_mix::paint_colour(px),
         }
     }
     fn code(self) -> u8 {
         match self {
             LayerModel::PorterDuff => 0,
             LayerModel::KubelkaMunk => 1,
-            LayerModel::KubelkaMunkMix => 2,
+            // 2 was the equal-scattering mixing variant of earlier versions (4 values).
+            LayerModel::KubelkaMunkMix => 3,
         }
     }
     fn from_code(c: u8) -> Option<Self> {
         Some(match c {
             0 => LayerModel::PorterDuff,
             1 => LayerModel::KubelkaMunk,
-            2 => LayerModel::KubelkaMunkMix,
+            3 => LayerModel::KubelkaMunkMix,
             _ => return None,
         })
     }
@@ -144,6 +157,14 @@ impl StoredLayer {
     /// Number of non-empty pixels.
     pub fn pixel_count(&self) -> usize {
         self.runs.iter().map(|r| r.len as usize).sum()
+    }
+    /// Number of stored pixels of opacity above `min` ([`LayerModel::opacity`]): the
+    /// layer's visible area.
+    pub fn area_above(&self, model: LayerModel, min: f32) -> usize {
+        self.values
+            .chunks_exact(model.channels())
+            .filter(|px| model.opacity(px) > min)
+            .count()
     }
     /// Number of runs.
     pub fn run_count(&self) -> usize {

@@ -1,7 +1,7 @@
 //! Spatio-temporal volume visualisation (Tan et al. 2015: x–t slices of the
 //! video volume show when each part of a row was painted).
 
-use crate::composite::apply_row;
+use crate::composite::RowBand;
 use crate::error::{LayersError, Result};
 use crate::image::{at_frame, check_size, RgbImage};
 use crate::real::Real;
@@ -59,9 +59,10 @@ pub fn xt_slice_from_layers<T: Real>(
     let mut cur = base.data()[row * w * 3..(row + 1) * w * 3].to_vec();
     let mut data = Vec::with_capacity(w * 3 * (stack.len() + 1));
     data.extend_from_slice(&cur);
+    let mut band = RowBand::new(stack.model(), w, row, &mut cur);
     for l in stack.layers() {
-        apply_row(stack.model(), l, row, &mut cur);
-        data.extend_from_slice(&cur);
+        band.apply_row(l, row);
+        band.snapshot(&mut data);
     }
     RgbImage::from_vec("x-t slice", w, stack.len() + 1, data)
 }

@@ -3,7 +3,7 @@ mod support;
 
 use inkgraph_layers::km::{km_layer_channel, km_max_transmittance_channel, km_over_pixel};
 use inkgraph_layers::km_mix::{
-    km_mix_pixel, ks_from_reflectance, mix_channel, reflectance_from_ks,
+    ks_ratio, min_change, mix_step, reflectance_from_ks, state_from_reflectance,
 };
 use inkgraph_layers::*;
 use proptest::prelude::*;
@@ -36,24 +36,59 @@ proptest! {
         prop_assert!((km_layer_channel(r2, t2, bq) - aq).abs() <= 1.0 / 255.0);
     }
 
+    /// App. C: from any state, the chosen (ΔK, ΔS) is non-negative and gives the target.
     #[test]
-    fn km_mix_recomposites_and_is_least_concentrated(b in prop::array::uniform3(0.02f64..=1.0),
-                                                     p in prop::array::uniform3(0.02f64..=1.0),
-                                                     c in 0.0f64..=1.0) {
-        let a = [0, 1, 2].map(|k| mix_channel(p[k], c, b[k]));
-        let q_max = ks_from_reflectance(0.02);
-        let v = km_mix_pixel(b, a, q_max);
-        prop_assert!((0.0..=1.0).contains(&v[3]));
-        prop_assert!(v[3] <= c + 1e-9, "concentration {} above generating {}", v[3], c);
-        for k in 0..3 {
-            prop_assert!((0.0..=1.0).contains(&v[k]));
-            prop_assert!((mix_channel(v[k], v[3], b[k]) - a[k]).abs() < 1e-9, "channel {}", k);
+    fn km_mix_step_recomposites_and_is_non_negative(k in 0.0f64..4.0, s in 0.0f64..4.0,
+                                                    r in 1e-6f64..=(1.0 - 1e-6)) {
+        prop_assume!(k > 0.0 || s > 0.0);
+        let (dk, ds) = min_change(k, s, r).expect("0 < r < 1 always has a solution");
+        prop_assert!(dk >= 0.0 && ds >= 0.0, "({}, {})", dk, ds);
+        prop_assert!(dk == 0.0 || ds == 0.0, "an intercept: ({}, {})", dk, ds);
+        let back = reflectance_from_ks(k + dk, s + ds);
+        prop_assert!((back - r).abs() <= 1e-12 * (1.0 + 1.0 / r), "{} vs {}", back, r);
+        prop_assert_eq!(mix_step(k, s, r, 1e-6), MixStep::Exact(dk, ds));
+    }
+
+    /// App. C: no other non-negative solution on the line ΔK + K̄ = (ΔS + S̄)·q(R) changes
+    /// less, in ΔK, in ΔS or in their sum: a brute-force scan of the line (ΔS from 0 on a
+    /// fine grid, ΔK from the line) against the closed form.
+    #[test]
+    fn km_mix_intercept_is_the_minimal_change(k in 0.0f64..4.0, s in 0.0f64..4.0,
+                                              r in 1e-3f64..=(1.0 - 1e-3)) {
+        prop_assume!(k > 0.0 || s > 0.0);
+        let (dk, ds) = min_change(k, s, r).unwrap();
+        let q = ks_ratio(r);
+        let span = 2.0 * (k / q + s + 1.0);
+        let (mut best, mut best_k, mut best_s) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+        for i in 0..=20_000 {
+            let ds2 = span * i as f64 / 20_000.0;
+            let dk2 = (s + ds2) * q - k;
+            if dk2 < 0.0 {
+                continue;
+            }
+            best = best.min(dk2 + ds2);
+            best_k = best_k.min(dk2);
+            best_s = best_s.min(ds2);
         }
+        let tol = 1e-9 * (1.0 + k + s + dk + ds);
+        prop_assert!(dk + ds <= best + tol, "sum {} > scanned {}", dk + ds, best);
+        prop_assert!(dk <= best_k + tol && ds <= best_s + tol);
+        // and it is on the line
+        prop_assert!(((k + dk) - (s + ds) * q).abs() <= 1e-9 * (1.0 + (s + ds) * q));
+    }
+
+    /// The first frame: one of K̄, S̄ is 1, the other in [0, 1], and it gives R back.
+    #[test]
+    fn km_mix_first_frame_normalisation(r in 0.0f64..=1.0) {
+        let (k, s) = state_from_reflectance(r);
+        prop_assert!(k == 1.0 || s == 1.0);
+        prop_assert!((0.0..=1.0).contains(&k) && (0.0..=1.0).contains(&s));
+        prop_assert!((reflectance_from_ks(k, s) - r).abs() < 1e-14);
     }
 
     #[test]
     fn ks_reflectance_round_trip(x in 1e-6f64..=1.0) {
-        prop_assert!((reflectance_from_ks(ks_from_reflectance(x)) - x).abs() < 1e-12);
+        prop_assert!((reflectance_from_ks(ks_ratio(x), 1.0) - x).abs() < 1e-12);
     }
 }
 
@@ -121,27 +156,111 @@ fn km_video_recomposites_f64_and_8bit() {
     }
 }
 
+/// R = 0 and R = 1 (App. C): reached with no change where S̄ (resp. K̄) is already 0,
+/// otherwise no solution: clamped to the floor, and flagged.
 #[test]
-fn km_mix_video_recomposites() {
+fn km_mix_black_and_white_are_exact_or_flagged() {
+    let eps = 1e-6;
+    assert_eq!(min_change(1.0, 0.0, 0.0), Some((0.0, 0.0)));
+    assert_eq!(mix_step(1.0, 0.0, 0.0, eps), MixStep::Exact(0.0, 0.0));
+    assert_eq!(min_change(0.0, 1.0, 1.0), Some((0.0, 0.0)));
+    assert_eq!(mix_step(0.0, 1.0, 1.0, eps), MixStep::Exact(0.0, 0.0));
+    assert_eq!(min_change(0.3, 1.0, 0.0), None);
+    assert_eq!(min_change(0.3, 1.0, 1.0), None);
+    let MixStep::Clamped(dk, ds) = mix_step(0.3, 1.0, 0.0, eps) else {
+        panic!("R = 0 from a scattering state has no solution")
+    };
+    assert_eq!(ds, 0.0);
+    assert!((reflectance_from_ks(0.3 + dk, 1.0) - eps).abs() < 1e-12);
+    let MixStep::Clamped(dk, ds) = mix_step(0.3, 1.0, 1.0, eps) else {
+        panic!("R = 1 from an absorbing state has no solution")
+    };
+    assert_eq!(dk, 0.0);
+    assert!((reflectance_from_ks(0.3, 1.0 + ds) - (1.0 - eps)).abs() < 1e-9);
+    // a white (K̄ = 0) pixel mixed towards a darker colour is exact
+    let MixStep::Exact(dk, 0.0) = mix_step(0.0, 1.0, 0.5, eps) else {
+        panic!()
+    };
+    assert!((reflectance_from_ks(dk, 1.0) - 0.5).abs() < 1e-15);
+}
+
+/// A mixing video with known paint amounts: the decomposition replays every frame, adds
+/// no more paint than was really added, and replaying from frame 0 gives the decomposer's
+/// own state bit for bit.
+#[test]
+fn km_mix_video_recomposites_with_minimal_paint() {
     let (w, h) = (40, 30);
-    let base = canvas(w, h);
+    let base = light_canvas(w, h);
     let strokes = vec![
         MixStroke {
             mask: capsule(w, h, (3.0, 4.0), (36.0, 25.0), 5.0, 2.0),
-            paint: [0.9, 0.2, 0.1],
+            k: [0.1, 0.9, 1.4],
+            s: [0.8, 0.3, 0.2],
             c: 0.6,
         },
         MixStroke {
             mask: capsule(w, h, (36.0, 3.0), (3.0, 25.0), 4.0, 2.0),
-            paint: [0.1, 0.3, 0.8],
+            k: [1.2, 0.6, 0.05],
+            s: [0.1, 0.4, 0.9],
             c: 0.9,
         },
+        MixStroke {
+            mask: capsule(w, h, (5.0, 15.0), (35.0, 15.0), 6.0, 2.0),
+            k: [0.0, 0.0, 0.0],
+            s: [1.5, 1.5, 1.5],
+            c: 0.5,
+        },
     ];
-    let frames = mix_video(&base, &strokes);
-    let mut cur = frames[0].clone();
-    for k in 0..frames.len() - 1 {
-        let l = km_mix_decompose(&frames[k], &frames[k + 1], &KmMixParams::default()).unwrap();
-        cur = composite_km_mix(&cur, &l).unwrap();
-        assert!(cur.max_abs_diff(&frames[k + 1]) < 1e-9, "frame {}", k + 1);
+    let (frames64, truth) = mix_video(&base, &strokes);
+    let frames = to_f32(&frames64);
+    let d = decompose_video(&frames, &Method::KubelkaMunkMix(KmMixParams::default())).unwrap();
+    assert_eq!(d.mix_clamped, 0);
+    let mut st = KmMixState::from_first_frame(&frames[0]).unwrap();
+    let mut layer = MixLayer::<f32>::filled(w, h, [0.0; 6]).unwrap();
+    for k in 0..d.stack.len() {
+        let re = composite_range(&d.stack, &frames[0], 0..k + 1).unwrap();
+        assert!(
+            re.max_abs_diff(&frames[k + 1]) < 2e-6,
+            "frame {}: {}",
+            k + 1,
+            re.max_abs_diff(&frames[k + 1])
+        );
+        st.push(&frames[k + 1], &KmMixParams::default(), &mut layer)
+            .unwrap();
+        // the replay's state is the decomposer's, bit for bit
+        let mut rp = Replayer::new(LayerModel::KubelkaMunkMix, &frames[0]).unwrap();
+        for l in &d.stack.layers()[..k + 1] {
+            rp.push(l);
+        }
+        let same_bits = rp
+            .mix_state()
+            .unwrap()
+            .iter()
+            .zip(st.ks())
+            .all(|(a, b)| a.to_bits() == b.to_bits());
+        assert!(same_bits, "frame {}: replayed state differs", k + 1);
+        assert_eq!(rp.canvas(), &re, "Replayer and composite_range agree");
+        let own: RgbImage<f32> = st.reflectance();
+        let same = own.data().iter().zip(re.data()).zip(frames[0].data());
+        for ((a, b), first) in same {
+            // the replay is the state's reflectance; untouched pixels keep frame 0's bits
+            assert!(a.to_bits() == b.to_bits() || b == first, "{a} vs {b}");
+        }
+        // minimal: per pixel and channel, the recovered amount ≤ the true amount added
+        let (t0, t1) = (&truth[k], &truth[k + 1]);
+        let got: MixLayer<f32> = d.stack.dense_layer(k).unwrap();
+        for (i, px) in got.data().chunks_exact(6).enumerate() {
+            for c in 0..3 {
+                let true_sum =
+                    (t1[6 * i + c] - t0[6 * i + c]) + (t1[6 * i + 3 + c] - t0[6 * i + 3 + c]);
+                let ours = (px[c] + px[3 + c]) as f64;
+                assert!(px[c] >= 0.0 && px[3 + c] >= 0.0);
+                assert!(
+                    ours <= true_sum * (1.0 + 1e-4) + 1e-5,
+                    "frame {} pixel {i} ch {c}: {ours} > {true_sum}",
+                    k + 1
+                );
+            }
+        }
     }
 }

@@ -22,6 +22,7 @@ fn dense_layer_round_trip_is_bit_exact() {
         Method::KubelkaMunkMix(KmMixParams::default()),
     ] {
         let d = decompose_video(&frames, &m).unwrap();
+        let (mix_layers, _) = km_mix_decompose(&frames, &KmMixParams::default()).unwrap();
         for k in 0..d.stack.len() {
             let (b, a) = (&frames[k], &frames[k + 1]);
             let bits: Vec<u32> = match m.model() {
@@ -35,22 +36,24 @@ fn dense_layer_round_trip_is_bit_exact() {
                         .for_each(|(x, y)| assert_eq!(x.to_bits(), y.to_bits()));
                     vec![]
                 }
-                _ => {
+                LayerModel::KubelkaMunkMix => {
+                    let back: MixLayer<f32> = d.stack.dense_layer(k).unwrap();
+                    mix_layers[k]
+                        .data()
+                        .iter()
+                        .zip(back.data())
+                        .for_each(|(x, y)| assert_eq!(x.to_bits(), y.to_bits(), "layer {k}"));
+                    vec![]
+                }
+                LayerModel::PorterDuff => {
                     let back: RgbaLayer<f32> = d.stack.dense_layer(k).unwrap();
                     back.data().iter().map(|v| v.to_bits()).collect()
                 }
             };
             // The stored layer is the decomposition's, with every pixel that adds
-            // nothing (alpha or concentration 0) stored as the canonical zero.
-            let orig: Option<Vec<f32>> = match m {
-                Method::ClosestPaint(p) => Some(closest_paint(b, a, &p).unwrap().0.data().to_vec()),
-                Method::KubelkaMunkMix(p) => {
-                    Some(km_mix_decompose(b, a, &p).unwrap().data().to_vec())
-                }
-                Method::KubelkaMunk => None,
-                _ => panic!("method {m:?} not covered"),
-            };
-            if let Some(orig) = orig {
+            // nothing (alpha 0) stored as the canonical zero.
+            if let Method::ClosestPaint(p) = m {
+                let orig = closest_paint(b, a, &p).unwrap().0.data().to_vec();
                 assert!(!bits.is_empty(), "layer {k}");
                 let ob: Vec<u32> = orig
                     .chunks_exact(4)

@@ -84,7 +84,7 @@ fn export(v: &Value, dir: &Path, name: &str) -> std::io::Result<Vec<PathBuf>> {
     Ok(files)
 }
 
-/// The PNG images of layer `i`: PD RGBA (`""`), or KM reflectance `_R` and transmittance `_T`, or mixing paint+concentration.
+/// The PNG images of layer `i`: PD RGBA (`""`), or KM reflectance `_R` and transmittance `_T`, or (mixing) the new paint's own colour with its share of the mixture as alpha.
 pub fn layer_images(
     stack: &ly::LayerStack,
     i: usize,
@@ -108,7 +108,19 @@ pub fn layer_images(
                 ("_T", Image::from_f32(w, h, 3, t)),
             ]
         }
-        _ => vec![(
+        LayerModel::KubelkaMunkMix => {
+            let d = stack.dense_layer::<f32, 6>(i)?;
+            let rgba: Vec<f32> = d
+                .data()
+                .chunks_exact(6)
+                .flat_map(|p| {
+                    let c = ly::km_mix::paint_colour(p);
+                    [c[0], c[1], c[2], ly::km_mix::amount_share(p)]
+                })
+                .collect();
+            vec![("", Image::from_f32(w, h, 4, rgba))]
+        }
+        LayerModel::PorterDuff => vec![(
             "",
             Image::from_f32(w, h, 4, stack.dense_layer::<f32, 4>(i)?.into_vec()),
         )],
@@ -153,7 +165,7 @@ choice! {
         ClosestPaint = "closest_paint",
         /// Kubelka-Munk layering (maximum transmittance).
         Km = "km",
-        /// Kubelka-Munk mixing (supplement).
+        /// Kubelka-Munk mixing, minimal change of absorption and scattering (thesis App. C).
         KmMix = "km_mix",
     }
 }
@@ -161,7 +173,7 @@ choice! {
 params! {
     /// Params of the decomposition nodes.
     pub struct DecomposeParams {
-        /// "small_alpha" or "closest_paint" (Porter-Duff), "km" (Kubelka-Munk layering, maximum transmittance) or "km_mix" (Kubelka-Munk mixing, supplement).
+        /// "small_alpha" or "closest_paint" (Porter-Duff), "km" (Kubelka-Munk layering, maximum transmittance) or "km_mix" (Kubelka-Munk mixing by thesis App. C: each layer adds the smallest absorption and scattering that give the next frame).
         method: DecomposeMethod = DecomposeMethod::ClosestPaint;
         /// Pixels whose colour changes by at most this much (RGB distance, [0, 1] units) are left untouched. 0 keeps every change.
         change_threshold: f64 = 0.0, min = 0.0, max = 2.0;
@@ -190,9 +202,10 @@ node! {
     /// pair: Porter-Duff SMALL-ALPHA or CLOSEST-PAINT (weighted 3×3 least squares
     /// with the quantization-correcting projection, SMALL-ALPHA fallback for pixels
     /// the single paint cannot explain), Kubelka-Munk layering
-    /// (maximum-transmittance closed form) or Kubelka-Munk mixing. Layers are
-    /// stored as RLE plus bounding boxes.
-    pub mod decompose = "timelapse.decompose", cites CITE;
+    /// (maximum-transmittance closed form) or Kubelka-Munk mixing (thesis App. C:
+    /// the smallest added absorption and scattering). Layers are stored as RLE plus
+    /// bounding boxes.
+    pub mod decompose = "timelapse.decompose", cites CITE, version(2);
     params (DecomposeParams)
     inputs { /// Frames, values in [0, 1].
         frames: FrameSeq, }
@@ -219,6 +232,8 @@ fn decompose_run(
     let mut r = seq.reader();
     let base = rgb(&r.frame(0)?, "frames")?;
     let mut dec = ly::Decomposer::new(m, base.width(), base.height()).map_err(ly_err)?;
+    let mut replay = ly::Replayer::new(m.model(), &base).map_err(ly_err)?;
+    let mut check = ReplayCheck::default();
     let mut before = base.clone();
     for k in 1..seq.len {
         ctx.check_cancel()?;
@@ -231,6 +246,9 @@ fn decompose_run(
                 frame: k - 1,
                 message: e.to_string(),
             })?;
+        let layer = &dec.stack().layers()[k - 1];
+        replay.push(layer);
+        check.add(replay.canvas(), &after, layer.area_above(m.model(), 0.1));
         before = after;
         ctx.progress(k as u64, seq.len as u64 - 1);
     }
@@ -240,12 +258,59 @@ fn decompose_run(
         stack: d.stack,
     };
     let mut report = stats(&l);
+    check.write(&mut report, l.base.len_pixels());
     if !d.reports.is_empty() {
         let f: f64 =
             d.reports.iter().map(|r| r.fallback_fraction).sum::<f64>() / d.reports.len() as f64;
         report["closest_paint_fallback_fraction_mean"] = serde_json::json!(f);
     }
+    if l.stack.model() == LayerModel::KubelkaMunkMix {
+        report["km_mix_clamped_samples"] = serde_json::json!(d.mix_clamped);
+    }
     Ok(decompose::Outputs { layers: l, report })
+}
+
+/// How well the layers give back the frames, replayed one after another from frame 0,
+/// and how much of the canvas each layer covers.
+#[derive(Debug, Default)]
+struct ReplayCheck {
+    /// Largest |replay − frame| over all frames and channels.
+    max_err: f64,
+    /// Sum of squared errors and their count.
+    se: f64,
+    n: usize,
+    /// Per layer, the pixels of opacity > 0.1.
+    areas: Vec<usize>,
+}
+
+impl ReplayCheck {
+    fn add(&mut self, replay: &RgbImage<f32>, frame: &RgbImage<f32>, area: usize) {
+        for (a, b) in replay.data().iter().zip(frame.data()) {
+            let e = (*a - *b) as f64;
+            self.max_err = self.max_err.max(e.abs());
+            self.se += e * e;
+        }
+        self.n += frame.data().len();
+        self.areas.push(area);
+    }
+
+    fn write(&self, report: &mut serde_json::Value, pixels: usize) {
+        let psnr = if self.se > 0.0 {
+            serde_json::json!(-10.0 * (self.se / self.n.max(1) as f64).log10())
+        } else {
+            serde_json::Value::Null
+        };
+        let share = |a: usize| a as f64 / pixels.max(1) as f64;
+        let mean =
+            self.areas.iter().map(|&a| share(a)).sum::<f64>() / self.areas.len().max(1) as f64;
+        let max = self.areas.iter().map(|&a| share(a)).fold(0.0, f64::max);
+        report["replay_max_error_255"] = serde_json::json!(self.max_err * 255.0);
+        report["replay_psnr"] = psnr;
+        report["area_opacity_above_0_1_mean"] = serde_json::json!(mean);
+        report["area_opacity_above_0_1_max"] = serde_json::json!(max);
+        report["area_opacity_above_0_1_pixels"] =
+            serde_json::json!(self.areas.iter().sum::<usize>());
+    }
 }
 
 node! {

@@ -4,7 +4,7 @@
 #![allow(dead_code)]
 
 use inkgraph_layers::km::km_layer_channel;
-use inkgraph_layers::km_mix::mix_channel;
+use inkgraph_layers::km_mix::{reflectance_from_ks, state_from_reflectance};
 use inkgraph_layers::{RgbImage, RgbaLayer};
 use rand::Rng;
 use rand::SeedableRng;
@@ -132,27 +132,46 @@ pub fn km_video(base: &RgbImage<f64>, strokes: &[KmStroke]) -> Vec<RgbImage<f64>
     frames
 }
 
-/// A Kubelka-Munk mixing stroke: per-pixel concentration `c * mask`, one paint.
+/// A Kubelka-Munk mixing stroke (thesis App. C): per pixel it adds `mask · c · (K, S)` of
+/// one paint to the running absorption and scattering.
 #[derive(Debug, Clone)]
 pub struct MixStroke {
     pub mask: Vec<f64>,
-    pub paint: [f64; 3],
+    pub k: [f64; 3],
+    pub s: [f64; 3],
     pub c: f64,
 }
 
-pub fn mix_video(base: &RgbImage<f64>, strokes: &[MixStroke]) -> Vec<RgbImage<f64>> {
+/// Frames of a mixing video and the true running `(K̄, S̄)` after each frame: frame 0 =
+/// `base` with the first-frame state of [`state_from_reflectance`], then one stroke per frame.
+pub fn mix_video(
+    base: &RgbImage<f64>,
+    strokes: &[MixStroke],
+) -> (Vec<RgbImage<f64>>, Vec<Vec<f64>>) {
+    let mut ks: Vec<f64> = base
+        .data()
+        .chunks_exact(3)
+        .flat_map(|px| {
+            let st: Vec<(f64, f64)> = px.iter().map(|&r| state_from_reflectance(r)).collect();
+            [st[0].0, st[1].0, st[2].0, st[0].1, st[1].1, st[2].1]
+        })
+        .collect();
     let mut frames = vec![base.clone()];
-    for s in strokes {
+    let mut states = vec![ks.clone()];
+    for st in strokes {
         let prev = frames.last().unwrap();
         let mut d = prev.data().to_vec();
-        for (i, &m) in s.mask.iter().enumerate() {
+        for (i, &m) in st.mask.iter().enumerate() {
             for c in 0..3 {
-                d[3 * i + c] = mix_channel(s.paint[c], s.c * m, d[3 * i + c]);
+                ks[6 * i + c] += m * st.c * st.k[c];
+                ks[6 * i + 3 + c] += m * st.c * st.s[c];
+                d[3 * i + c] = reflectance_from_ks(ks[6 * i + c], ks[6 * i + 3 + c]);
             }
         }
         frames.push(RgbImage::from_vec("frame", prev.width(), prev.height(), d).unwrap());
+        states.push(ks.clone());
     }
-    frames
+    (frames, states)
 }
 
 /// Random capsule strokes with distinct random paints (seeded).
