@@ -50,8 +50,9 @@ fn choice_params_list_their_enum_and_default_to_one_of_them() {
         }
     }
     // Every param that took one of a list of strings before the enums (StyLit's two
-    // nodes share `uniformity`, the staged and fused stage 5 `window` and `fill`).
-    assert_eq!(n, 21, "choice params across the library");
+    // nodes share `uniformity`, the staged and fused stage 5 `window` and `fill`; the
+    // keyframe, mask and fused cleaning nodes `thresholds`).
+    assert_eq!(n, 24, "choice params across the library");
 }
 
 /// Line and column (1-based) of `needle` in `text`.

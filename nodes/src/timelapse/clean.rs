@@ -1,5 +1,6 @@
 //! Cleaning nodes: Tan et al. 2015 §6.1, stages 1–8, streaming.
 
+use inkgraph_graph::params::Choice as _;
 use inkgraph_graph::value::FrameSeqWriter;
 use inkgraph_graph::{choice, node, FrameSeq, NodeError, Registry, RunCtx};
 use inkgraph_timelapse as tl;
@@ -35,24 +36,63 @@ node! {
     /// corrected frame, by least squares over pixels whose change magnitude lies
     /// between the 1st and 2nd octile.
     pub mod color_correct = "timelapse.color_correct", cites CITE;
-    params {}
+    params {
+        /// Ridge scale τ of the gain fit (colour units): the gain is pulled towards 1 with weight N·τ², so a blank canvas' noise cannot tilt it. 0 = the paper's plain least squares.
+        gain_ridge: f64 = 0.02, min = 0.0, max = 1.0;
+    }
     inputs { /// RGB frames.
         frames: FrameSeq, }
     outputs { /// Colour-corrected frames.
         frames: FrameSeq, }
-    run(ctx, _p, inp) {
-        let mut cc = AdjacentColorCorrector::new();
+    run(ctx, p, inp) {
+        let mut cc = AdjacentColorCorrector::with_ridge(p.gain_ridge).map_err(|e| tl_err(e, None))?;
         let frames = map_stream(ctx, inp.frames, |i, f| cc.push(&f).map_err(|e| tl_err(e, Some(i))))?;
         Ok(Outputs { frames })
     }
+}
+
+choice! {
+    /// How stages 2 and 4 choose their thresholds.
+    pub enum ThresholdMode {
+        /// Scaled by the camera noise measured on consecutive-frame differences and by the frame size, never below the given values.
+        Auto = "auto",
+        /// The given values (the paper's Table 1).
+        Fixed = "fixed",
+    }
+}
+
+impl ThresholdMode {
+    pub(super) fn kernel(self) -> tl::pipeline::Thresholds {
+        match self {
+            ThresholdMode::Auto => tl::pipeline::Thresholds::Auto,
+            ThresholdMode::Fixed => tl::pipeline::Thresholds::Fixed,
+        }
+    }
+}
+
+/// The thresholds of a run as a report.
+pub(super) fn thresholds_report(u: &tl::pipeline::UsedThresholds) -> serde_json::Value {
+    serde_json::json!({
+        "thresholds": if u.noise.is_some() { "auto" } else { "fixed" },
+        "noise_sigma_lab8": u.noise.map(|n| n.sigma_lab8),
+        "noise_pairs": u.noise.map(|n| n.pairs),
+        "keyframe_lab": u.keyframe.lab_threshold,
+        "differing_pixels": u.keyframe.differing_pixels,
+        "repeats": u.keyframe.repeats,
+        "mask_lab": u.mask_lab,
+    })
 }
 
 node! {
     /// Stage 2: keyframe detection. A run of `repeats` consecutive frames each
     /// differing from the previous in fewer than `differing_pixels` pixels (Lab
     /// distance > `lab_threshold`) becomes a keyframe: the per-pixel average of the run.
+    /// With `thresholds: auto` the Lab threshold and pixel count are raised to the
+    /// measured camera noise and the frame size.
     pub mod keyframes = "timelapse.keyframes", cites CITE;
     params {
+        /// `auto`: scale the thresholds by the noise measured on consecutive-frame Lab differences and by the frame size (the values below are floors); `fixed`: the values below (the paper).
+        thresholds: ThresholdMode = ThresholdMode::Auto;
         /// Lab distance above which a pixel differs between consecutive frames, in OpenCV 8-bit Lab units (L 0..255, a and b offset by 128). Paper default 10.
         lab_threshold: f64 = 10.0, min = 0.0, max = 442.0;
         /// A frame "repeats" its predecessor when fewer than this many pixels differ. Paper default 50.
@@ -62,10 +102,15 @@ node! {
     }
     inputs { /// RGB frames.
         frames: FrameSeq, }
-    outputs { /// Keyframe runs and images (no masks yet).
-        keys: Keyframes, }
+    outputs {
+        /// Keyframe runs and images (no masks yet).
+        keys: Keyframes,
+        /// The measured noise and the thresholds used.
+        report: serde_json::Value,
+    }
     run(ctx, p, inp) {
-        Ok(Outputs { keys: detect_keyframes(ctx, p, inp.frames)? })
+        let (keys, report) = detect_keyframes(ctx, p, inp.frames)?;
+        Ok(Outputs { keys, report })
     }
 }
 
@@ -74,13 +119,31 @@ fn detect_keyframes(
     ctx: &RunCtx,
     p: &keyframes::Params,
     seq: &FrameSeq,
-) -> Result<Keyframes, NodeError> {
-    let params = KeyframeParams {
-        lab_threshold: p.lab_threshold as f32,
-        differing_pixels: p.differing_pixels,
-        repeats: p.repeats,
+) -> Result<(Keyframes, serde_json::Value), NodeError> {
+    let params = tl::CleanParams {
+        thresholds: p.thresholds.kernel(),
+        keyframe: KeyframeParams {
+            lab_threshold: p.lab_threshold as f32,
+            differing_pixels: p.differing_pixels,
+            repeats: p.repeats,
+        },
+        ..Default::default()
     };
-    let mut det = KeyframeDetector::new(params).map_err(|e| tl_err(e, None))?;
+    params.keyframe.validate().map_err(|e| tl_err(e, None))?;
+    let pixels = seq.shape.width as usize * seq.shape.height as usize;
+    let mut sample = seq.reader();
+    let used = tl::pipeline::UsedThresholds::keyframes(&params, seq.len, pixels, |t| {
+        let img = sample
+            .frame(t)
+            .map_err(|e| tl::TimelapseError::Inconsistent {
+                what: format!("frame {t}: {e}"),
+            })?;
+        frame_from_image(&img, t).map_err(|e| tl::TimelapseError::Inconsistent {
+            what: format!("frame {t}: {e}"),
+        })
+    })
+    .map_err(|e| tl_err(e, None))?;
+    let mut det = KeyframeDetector::new(used.keyframe).map_err(|e| tl_err(e, None))?;
     let mut found = Vec::new();
     let mut r = seq.reader();
     for i in 0..seq.len {
@@ -91,7 +154,15 @@ fn detect_keyframes(
     }
     found.extend(det.finish());
     if found.is_empty() {
-        return Err(NodeError::param("repeats", format!("no keyframe found in {} frames: no run of {} still frames (lower `repeats` or raise `differing_pixels`/`lab_threshold`)", seq.len, p.repeats)));
+        return Err(NodeError::param(
+            "repeats",
+            format!(
+                "no keyframe found in {} frames: no run of {} still frames; {} (the Lab threshold is `lab_threshold`; `thresholds: auto` raises both to the measured noise)",
+                seq.len,
+                p.repeats,
+                used.describe()
+            ),
+        ));
     }
     let k = Keyframes {
         frames: seq.len,
@@ -101,7 +172,7 @@ fn detect_keyframes(
         images: found.into_iter().map(|k| k.image).collect(),
         masks: vec![],
     };
-    Ok(k)
+    Ok((k, thresholds_report(&used)))
 }
 
 node! {
@@ -109,7 +180,10 @@ node! {
     /// Keyframes are chained (each corrected against the previous corrected one),
     /// so slow drift is removed back to the colours of frame 0.
     pub mod keyframe_correct = "timelapse.keyframe_correct", cites CITE, version(2);
-    params {}
+    params {
+        /// Ridge scale τ of the gain fit (as in `timelapse.color_correct`). 0 = the paper's plain least squares.
+        gain_ridge: f64 = 0.02, min = 0.0, max = 1.0;
+    }
     inputs {
         /// RGB frames.
         frames: FrameSeq,
@@ -122,18 +196,19 @@ node! {
         /// The keyframes, colour-corrected (chained).
         keys: Keyframes,
     }
-    run(ctx, _p, inp) {
-        keyframe_correct_run(ctx, inp.frames, inp.keys)
+    run(ctx, p, inp) {
+        keyframe_correct_run(ctx, p.gain_ridge, inp.frames, inp.keys)
     }
 }
 
 fn keyframe_correct_run(
     ctx: &RunCtx,
+    gain_ridge: f64,
     seq: &FrameSeq,
     keys: &Keyframes,
 ) -> Result<keyframe_correct::Outputs, NodeError> {
     let sched = keys.schedule().map_err(|e| tl_err(e, None))?;
-    let mut cc = KeyframeColorCorrector::new();
+    let mut cc = KeyframeColorCorrector::with_ridge(gain_ridge).map_err(|e| tl_err(e, None))?;
     let mut current = usize::MAX;
     let mut corrected_keys = Vec::with_capacity(keys.images.len());
     let out = map_stream(ctx, seq, |i, f| {
@@ -171,22 +246,37 @@ node! {
     /// a 3×3 morphological closing).
     pub mod masks = "timelapse.masks", cites CITE;
     params {
+        /// `auto`: per keyframe pair, raise the threshold to the noise measured on the pair's own difference; `fixed`: `lab_threshold` (the paper).
+        thresholds: ThresholdMode = ThresholdMode::Auto;
         /// Lab distance (OpenCV 8-bit Lab units) above which a pixel changed between consecutive keyframes. Paper default 8.
         lab_threshold: f64 = 8.0, min = 0.0, max = 442.0;
     }
     inputs { /// Keyframes.
         keys: Keyframes, }
-    outputs { /// Keyframes with difference masks.
-        keys: Keyframes, }
+    outputs {
+        /// Keyframes with difference masks.
+        keys: Keyframes,
+        /// The mask threshold used for each consecutive keyframe pair.
+        report: serde_json::Value,
+    }
     run(_ctx, p, inp) {
         let mut k = inp.keys.clone();
-        k.masks = k
-            .images
-            .windows(2)
-            .map(|w| tl::keyframe_difference_mask(&w[0], &w[1], p.lab_threshold as f32))
-            .collect::<Result<_, _>>()
-            .map_err(|e| tl_err(e, None))?;
-        Ok(Outputs { keys: k })
+        let params = tl::CleanParams {
+            thresholds: p.thresholds.kernel(),
+            mask_lab_threshold: tl::pipeline::MaskThreshold(p.lab_threshold as f32),
+            ..Default::default()
+        };
+        let mut used = tl::pipeline::UsedThresholds {
+            noise: None,
+            keyframe: Default::default(),
+            mask_lab: Vec::new(),
+        };
+        k.masks = used.masks(&params, &k.images).map_err(|e| tl_err(e, None))?;
+        let report = serde_json::json!({
+            "thresholds": p.thresholds.name(),
+            "mask_lab": used.mask_lab,
+        });
+        Ok(Outputs { keys: k, report })
     }
 }
 

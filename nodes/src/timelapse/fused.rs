@@ -9,13 +9,17 @@ use inkgraph_graph::value::FrameSeqWriter;
 use inkgraph_graph::{node, params, FrameSeq, NodeError, Registry, RunCtx};
 use inkgraph_timelapse as tl;
 
-use super::clean::{RepairFill, StdWindow, CITE};
+use super::clean::{thresholds_report, RepairFill, StdWindow, ThresholdMode, CITE};
 use super::keys::Keyframes;
 use super::{frame_from_image, image_from_frame, rgb_shape, tl_err};
 
 params! {
     /// Params of `timelapse.clean` (every stage's; Table 1 thresholds in OpenCV 8-bit Lab units).
     pub struct CleanNodeParams {
+        /// Stages 2 and 4: `auto` scales the keyframe and mask thresholds by the camera noise measured on consecutive-frame Lab differences and by the frame size (`keyframe_lab`, `differing_pixels`, `mask_lab` are floors); `fixed`: those values (the paper).
+        thresholds: ThresholdMode = ThresholdMode::Auto;
+        /// Stages 1 and 3: ridge scale τ of the gain fit (colour units; the gain is pulled towards 1 with weight N·τ²). 0 = the paper's plain least squares.
+        gain_ridge: f64 = 0.02, min = 0.0, max = 1.0;
         /// Stage 2: Lab distance above which a pixel differs between consecutive frames. Paper default 10.
         keyframe_lab: f64 = 10.0, min = 0.0, max = 442.0;
         /// Stage 2: a frame repeats its predecessor when fewer than this many pixels differ. Paper default 50.
@@ -64,6 +68,8 @@ params! {
 impl CleanNodeParams {
     fn kernel(&self) -> tl::CleanParams {
         tl::CleanParams {
+            thresholds: self.thresholds.kernel(),
+            gain_ridge: tl::pipeline::GainRidge(self.gain_ridge),
             keyframe: tl::KeyframeParams {
                 lab_threshold: self.keyframe_lab as f32,
                 differing_pixels: self.differing_pixels,
@@ -123,6 +129,8 @@ node! {
         albedo: FrameSeq,
         /// Keyframes (chained) with their difference masks.
         keys: Keyframes,
+        /// The measured noise and the keyframe and mask thresholds used.
+        report: serde_json::Value,
     }
     run(ctx, p, inp) {
         clean_run(ctx, p, inp.frames)
@@ -197,14 +205,15 @@ fn clean_run(
             Err(e) => {
                 return Err(match (failure.into_inner().expect("failure slot"), e) {
                     (Some(engine), _) => engine,
-                    (None, tl::TimelapseError::NoKeyframes { frames, repeats }) => NodeError::param(
+                    (None, tl::TimelapseError::NoKeyframes { frames, repeats, detail }) => NodeError::param(
                         "repeats",
-                        format!("no keyframe found in {frames} frames: no run of {repeats} still frames (lower `repeats` or raise `differing_pixels`/`keyframe_lab`)"),
+                        format!("no keyframe found in {frames} frames: no run of {repeats} still frames; {detail} (the Lab threshold is `keyframe_lab`; `thresholds: auto` raises both to the measured noise)"),
                     ),
                     (None, e) => tl_err(e, None),
                 })
             }
         };
+    let report = thresholds_report(&summary.thresholds);
     let keys = Keyframes {
         frames: seq.len,
         width: shape.width as usize,
@@ -217,6 +226,7 @@ fn clean_run(
         frames: cleaned.finish()?,
         albedo: albedo.finish()?,
         keys,
+        report,
     })
 }
 

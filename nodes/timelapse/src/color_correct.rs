@@ -252,16 +252,37 @@ impl AdjacentColorCorrector {
 /// far below the noise, so the octile pixels of an adjacent fit are exactly those whose
 /// noise cancelled it), is large between keyframes and is removed there; every frame
 /// is then brought to the colours of frame 0. Keyframes must be set in video order.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct KeyframeColorCorrector {
     keyframe: Option<Frame>,
     index: usize,
+    tau: f64,
+}
+
+impl Default for KeyframeColorCorrector {
+    fn default() -> Self {
+        KeyframeColorCorrector {
+            keyframe: None,
+            index: 0,
+            tau: GAIN_RIDGE_TAU,
+        }
+    }
 }
 
 impl KeyframeColorCorrector {
-    /// A corrector without keyframe.
+    /// A corrector without keyframe (ridge [`GAIN_RIDGE_TAU`]).
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// A corrector with ridge scale `tau` (`0` = plain least squares), used for the
+    /// keyframe chain and for every frame.
+    pub fn with_ridge(tau: f64) -> Result<Self> {
+        check_range("gain_ridge_tau", tau, 0.0, 1.0, "[0, 1]")?;
+        Ok(KeyframeColorCorrector {
+            tau,
+            ..Self::default()
+        })
     }
 
     /// Sets the next reference keyframe (in video order) for the following frames. It is
@@ -275,7 +296,7 @@ impl KeyframeColorCorrector {
                     .check_size(self.index, prev.width, prev.height)
                     .is_ok() =>
             {
-                match fit_channel_gains(prev, &keyframe) {
+                match fit_channel_gains_ridge(prev, &keyframe, self.tau) {
                     Ok(g) => apply_channel_gains(&keyframe, &g),
                     Err(_) => keyframe,
                 }
@@ -301,25 +322,26 @@ impl KeyframeColorCorrector {
                     self.index
                 ),
             })?;
-        let g = keyframe_gains(key, frame, self.index)?;
+        let g = keyframe_gains(key, frame, self.index, self.tau)?;
         self.index += 1;
         Ok(apply_channel_gains(frame, &g))
     }
 }
 
 /// The stage-3 correction of frame `index` against its (chained) reference keyframe
-/// `key`: what [`KeyframeColorCorrector::push`] applies. Stateless, so the frames of a
-/// video can be fitted in parallel once the keyframe chain is known.
-pub fn keyframe_gains(key: &Frame, frame: &Frame, index: usize) -> Result<ChannelGains> {
+/// `key` with ridge scale `tau`: what [`KeyframeColorCorrector::push`] applies. Stateless,
+/// so the frames of a video can be fitted in parallel once the keyframe chain is known.
+pub fn keyframe_gains(key: &Frame, frame: &Frame, index: usize, tau: f64) -> Result<ChannelGains> {
     frame.validate(index)?;
     frame.check_size(index, key.width, key.height)?;
-    fit_channel_gains(key, frame).map_err(|e| reindex(e, index))
+    fit_channel_gains_ridge(key, frame, tau).map_err(|e| reindex(e, index))
 }
 
 /// The keyframe chain of stage 3 over a whole list: keyframe 0 as given, keyframe `k`
-/// corrected against corrected keyframe `k−1` (see [`KeyframeColorCorrector`]). These
-/// are the keyframe images the later stages (masks, interpolation) should use.
-pub fn chain_keyframes(keyframes: &[Frame]) -> Result<Vec<Frame>> {
+/// corrected against corrected keyframe `k−1` with ridge scale `tau` (see
+/// [`KeyframeColorCorrector`]). These are the keyframe images the later stages (masks,
+/// interpolation) should use.
+pub fn chain_keyframes(keyframes: &[Frame], tau: f64) -> Result<Vec<Frame>> {
     let mut out: Vec<Frame> = Vec::with_capacity(keyframes.len());
     for (k, f) in keyframes.iter().enumerate() {
         f.validate(k)?;
@@ -327,7 +349,7 @@ pub fn chain_keyframes(keyframes: &[Frame]) -> Result<Vec<Frame>> {
             None => f.clone(),
             Some(prev) => {
                 f.check_size(k, prev.width, prev.height)?;
-                let g = fit_channel_gains(prev, f).map_err(|e| reindex(e, k))?;
+                let g = fit_channel_gains_ridge(prev, f, tau).map_err(|e| reindex(e, k))?;
                 apply_channel_gains(f, &g)
             }
         };

@@ -40,8 +40,15 @@ pub enum TimelapseError {
     #[error("time tile: {what}")]
     BadTile { what: String },
     /// Keyframe detection found no keyframe, so the inter-keyframe stages cannot run.
-    #[error("no keyframe found in {frames} frames (need a run of >= {repeats} still frames)")]
-    NoKeyframes { frames: usize, repeats: usize },
+    #[error(
+        "no keyframe found in {frames} frames (need a run of >= {repeats} still frames): {detail}"
+    )]
+    NoKeyframes {
+        frames: usize,
+        repeats: usize,
+        /// The measured noise, the thresholds used and what to change.
+        detail: String,
+    },
     /// A frame index is outside the video.
     #[error("frame index {frame} is out of range (video has {frames} frames)")]
     FrameOutOfRange { frame: usize, frames: usize },

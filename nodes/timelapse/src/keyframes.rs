@@ -216,7 +216,11 @@ impl KeyframeSchedule {
     /// Checks the runs are sorted, disjoint and inside the video.
     pub fn new(runs: Vec<(usize, usize)>, frames: usize) -> Result<Self> {
         if runs.is_empty() {
-            return Err(TimelapseError::NoKeyframes { frames, repeats: 0 });
+            return Err(TimelapseError::NoKeyframes {
+                frames,
+                repeats: 0,
+                detail: "the keyframe schedule is empty".into(),
+            });
         }
         for (k, &(s, e)) in runs.iter().enumerate() {
             if s > e || e >= frames {

@@ -29,6 +29,7 @@ pub mod l0;
 pub mod lab;
 pub mod mask;
 pub mod metrics;
+pub mod noise;
 pub mod occlusion;
 pub mod pipeline;
 pub mod presets;
@@ -38,7 +39,7 @@ pub mod temporal;
 pub use bilateral::{adaptive_bilateral, BilateralParams};
 pub use color_correct::{
     apply_channel_gains, chain_keyframes, fit_channel_gains, fit_channel_gains_ridge,
-    keyframe_gains, AdjacentColorCorrector, ChannelGains, KeyframeColorCorrector,
+    keyframe_gains, AdjacentColorCorrector, ChannelGains, KeyframeColorCorrector, GAIN_RIDGE_TAU,
 };
 pub use error::{Result, TimelapseError};
 pub use evaluate::{evaluate, Evaluation};
@@ -57,6 +58,7 @@ pub use l0::{l0_smooth_1d, l0_smooth_tile, L0Factors, L0Params};
 pub use lab::{lab8_distance, lab8_from_rgb, lab8_from_rgb_exact};
 pub use mask::{close3x3, keyframe_difference_mask, Mask};
 pub use metrics::psnr;
+pub use noise::{estimate_noise, mask_threshold, AutoThresholds, NoiseEstimate};
 pub use occlusion::{
     moving_lab_std, repair_unstable, repair_unstable_both_ways, unstable_samples, RepairFill,
     RollingMedian, StdWindow,

@@ -23,6 +23,13 @@ use crate::temporal::{
 /// All parameters of the cleaning pipeline (defaults: the paper's).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct CleanParams {
+    /// Stages 2 and 4: `Auto` scales the keyframe and mask thresholds by the measured
+    /// noise and the frame size, with the fixed values as floors ([`crate::noise`]);
+    /// `Fixed` uses them as given (the paper). Default value: `Auto`.
+    pub thresholds: Thresholds,
+    /// Stages 1 and 3: ridge scale τ of the gain fit (`0` = the paper's plain least
+    /// squares). Default value: [`crate::GAIN_RIDGE_TAU`] (0.02).
+    pub gain_ridge: GainRidge,
     /// Stage 2.
     pub keyframe: KeyframeParams,
     /// Stage 4 mask threshold, Lab8 units. Default value: 8.
@@ -39,12 +46,110 @@ pub struct CleanParams {
     pub tile_pixels: TilePixels,
 }
 
+/// How the keyframe and mask thresholds are chosen ([`CleanParams::thresholds`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Thresholds {
+    /// Scaled by the measured noise and the frame size, at least the fixed values.
+    #[default]
+    Auto,
+    /// The fixed values (the paper's Table 1).
+    Fixed,
+}
+
+/// The thresholds a run used ([`CleanOutput::thresholds`], `StreamSummary::thresholds`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct UsedThresholds {
+    /// The measured noise (`None` with [`Thresholds::Fixed`]).
+    pub noise: Option<crate::noise::NoiseEstimate>,
+    /// Keyframe detection.
+    pub keyframe: KeyframeParams,
+    /// Mask Lab threshold of each consecutive keyframe pair.
+    pub mask_lab: Vec<f32>,
+}
+
+impl UsedThresholds {
+    /// The keyframe thresholds for a video of `frames` frames of `pixels` pixels;
+    /// `frame(t)` reads frame `t` for the noise estimate.
+    pub fn keyframes(
+        params: &CleanParams,
+        frames: usize,
+        pixels: usize,
+        frame: impl FnMut(usize) -> Result<Frame>,
+    ) -> Result<Self> {
+        let (noise, keyframe) = match params.thresholds {
+            Thresholds::Fixed => (None, params.keyframe),
+            Thresholds::Auto if frames < 2 => (None, params.keyframe),
+            Thresholds::Auto => {
+                let n = crate::noise::estimate_noise(frames, frame)?;
+                let a = crate::noise::AutoThresholds::new(n, pixels, params.keyframe);
+                (Some(n), a.keyframe)
+            }
+        };
+        Ok(UsedThresholds {
+            noise,
+            keyframe,
+            mask_lab: Vec::new(),
+        })
+    }
+
+    /// Stage 4's masks between consecutive keyframe images, recording their thresholds.
+    pub fn masks(&mut self, params: &CleanParams, key_images: &[Frame]) -> Result<Vec<Mask>> {
+        let floor = params.mask_lab_threshold.0;
+        key_images
+            .windows(2)
+            .map(|w| {
+                let t = match params.thresholds {
+                    Thresholds::Fixed => floor,
+                    Thresholds::Auto => crate::noise::mask_threshold(&w[0], &w[1], floor)?,
+                };
+                self.mask_lab.push(t);
+                keyframe_difference_mask(&w[0], &w[1], t)
+            })
+            .collect()
+    }
+
+    /// The "no keyframe" error: the measured noise, the thresholds, what to change.
+    pub fn no_keyframes(&self, frames: usize) -> TimelapseError {
+        TimelapseError::NoKeyframes {
+            frames,
+            repeats: self.keyframe.repeats,
+            detail: self.describe(),
+        }
+    }
+
+    /// One line: noise and keyframe thresholds.
+    pub fn describe(&self) -> String {
+        let k = &self.keyframe;
+        let noise = match self.noise {
+            Some(n) => format!(
+                "measured noise σ = {:.2} Lab8 units per axis of a frame difference ({} pairs), ",
+                n.sigma_lab8, n.pairs
+            ),
+            None => "fixed thresholds, ".to_string(),
+        };
+        format!(
+            "{noise}a frame is still when fewer than {} pixels differ by more than {:.1} Lab8 from the previous one; \
+             raise `differing_pixels` or the Lab threshold, or lower `repeats`",
+            k.differing_pixels, k.lab_threshold
+        )
+    }
+}
+
 /// Mask Lab threshold newtype with the paper default 8.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MaskThreshold(pub f32);
 impl Default for MaskThreshold {
     fn default() -> Self {
         MaskThreshold(8.0)
+    }
+}
+
+/// Gain-ridge newtype with default [`crate::GAIN_RIDGE_TAU`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GainRidge(pub f64);
+impl Default for GainRidge {
+    fn default() -> Self {
+        GainRidge(crate::color_correct::GAIN_RIDGE_TAU)
     }
 }
 
@@ -87,15 +192,20 @@ pub struct CleanOutput {
     pub repaired_samples: usize,
     /// Reflectance scale ρ of stage 8.
     pub reflectance: f32,
+    /// The thresholds used by stages 2 and 4.
+    pub thresholds: UsedThresholds,
 }
 
 /// Runs stages 1–8 on an in-memory video.
 pub fn clean_video(frames: &[Frame], params: &CleanParams) -> Result<CleanOutput> {
     validate_video(frames)?;
     let n = frames.len();
-    // Pass 1 (frame-major): stage 1 + stage 2.
-    let mut cc1 = AdjacentColorCorrector::new();
-    let mut det = KeyframeDetector::new(params.keyframe)?;
+    // Pass 1 (frame-major): stage 1 + stage 2, with the thresholds measured on the
+    // input frames.
+    let mut used =
+        UsedThresholds::keyframes(params, n, frames[0].pixels(), |t| Ok(frames[t].clone()))?;
+    let mut cc1 = AdjacentColorCorrector::with_ridge(params.gain_ridge.0)?;
+    let mut det = KeyframeDetector::new(used.keyframe)?;
     let mut corrected = Vec::with_capacity(n);
     let mut keyframes = Vec::new();
     for f in frames {
@@ -105,16 +215,13 @@ pub fn clean_video(frames: &[Frame], params: &CleanParams) -> Result<CleanOutput
     }
     keyframes.extend(det.finish());
     if keyframes.is_empty() {
-        return Err(TimelapseError::NoKeyframes {
-            frames: n,
-            repeats: params.keyframe.repeats,
-        });
+        return Err(used.no_keyframes(n));
     }
     let schedule = KeyframeSchedule::from_keyframes(&keyframes, n)?;
     // Pass 2 (frame-major): stage 3 against the most recent keyframe.
     // The keyframes are chained (each corrected against the previous one), so the
     // correction accumulates to the colours of frame 0.
-    let mut cc2 = KeyframeColorCorrector::new();
+    let mut cc2 = KeyframeColorCorrector::with_ridge(params.gain_ridge.0)?;
     let mut current = usize::MAX;
     let mut key_images: Vec<Frame> = Vec::with_capacity(keyframes.len());
     for (t, f) in corrected.iter_mut().enumerate() {
@@ -130,10 +237,7 @@ pub fn clean_video(frames: &[Frame], params: &CleanParams) -> Result<CleanOutput
         k.image = img.clone();
     }
     // Stage 4 masks.
-    let masks = key_images
-        .windows(2)
-        .map(|w| keyframe_difference_mask(&w[0], &w[1], params.mask_lab_threshold.0))
-        .collect::<Result<Vec<_>>>()?;
+    let masks = used.masks(params, &key_images)?;
     let ctx = TemporalContext {
         schedule: &schedule,
         keyframes: &key_images,
@@ -174,6 +278,7 @@ pub fn clean_video(frames: &[Frame], params: &CleanParams) -> Result<CleanOutput
         masks,
         repaired_samples: repaired,
         reflectance: rho,
+        thresholds: used,
     })
 }
 

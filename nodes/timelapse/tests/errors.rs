@@ -145,11 +145,20 @@ fn video_without_still_frames_has_no_keyframes() {
             err,
             TimelapseError::NoKeyframes {
                 frames: 8,
-                repeats: 4
+                repeats: 4,
+                ..
             }
         ),
         "{err}"
     );
+    // The error states the measured noise and the thresholds, and what to change.
+    let msg = err.to_string();
+    assert!(msg.contains("measured noise σ = "), "{msg}");
+    assert!(
+        msg.contains("fewer than 50 pixels differ by more than 10.0 Lab8"),
+        "{msg}"
+    );
+    assert!(msg.contains("raise `differing_pixels`"), "{msg}");
 }
 
 #[test]

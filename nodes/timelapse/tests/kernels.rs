@@ -417,6 +417,35 @@ fn color_correction_recovers_known_gain_offset() {
     }
 }
 
+/// The ridge scale reaches stage 3: with `tau = 0` (the paper's plain least squares) the
+/// keyframe corrector inverts a known gain/offset exactly, with the default ridge only
+/// approximately (the gain is pulled towards 1), on the keyframe chain and on frames.
+#[test]
+fn keyframe_corrector_takes_the_ridge_scale() {
+    let key = textured_frame(48, 40, 5);
+    let mut drifted = key.clone();
+    for v in &mut drifted.data {
+        *v = 0.85 * *v + 0.06;
+    }
+    let run = |cc: &mut KeyframeColorCorrector| {
+        cc.set_keyframe(key.clone());
+        cc.set_keyframe(drifted.clone());
+        let k = psnr(&cc.keyframe().unwrap().data, &key.data);
+        let f = psnr(&cc.push(&drifted).unwrap().data, &key.data);
+        (k, f)
+    };
+    let (k0, f0) = run(&mut KeyframeColorCorrector::with_ridge(0.0).unwrap());
+    let (kd, fd) = run(&mut KeyframeColorCorrector::new());
+    assert!(k0 > 70.0 && f0 > 70.0, "plain LS: {k0} / {f0} dB");
+    assert!(
+        kd < k0 - 10.0 && fd < f0 - 10.0,
+        "default ridge: {kd} / {fd} dB"
+    );
+    let chained = chain_keyframes(&[key.clone(), drifted.clone()], 0.0).unwrap();
+    assert!(psnr(&chained[1].data, &key.data) > 70.0);
+    assert!(KeyframeColorCorrector::with_ridge(-0.1).is_err());
+}
+
 #[test]
 fn adjacent_corrector_undoes_exposure_jump() {
     let a = textured_frame(40, 40, 9);
@@ -463,7 +492,8 @@ fn keyframe_corrector_chains_slow_drift() {
             "frame at keyframe {k}"
         );
     }
-    let chained = chain_keyframes(&(0..4).map(drifted).collect::<Vec<_>>()).unwrap();
+    let chained =
+        chain_keyframes(&(0..4).map(drifted).collect::<Vec<_>>(), GAIN_RIDGE_TAU).unwrap();
     for (k, f) in chained.iter().enumerate() {
         assert!(psnr(&f.data, &base.data) > 50.0, "chain_keyframes {k}");
     }

@@ -45,8 +45,8 @@ use crate::illumination::{albedo_from_frame, illumination_from_first_frame, Albe
 use crate::keyframes::{Keyframe, KeyframeDetector, KeyframeSchedule};
 use crate::l0::{l0_smooth_tile, L0Factors};
 use crate::lab::lab8_image_from_rgb;
-use crate::mask::{keyframe_difference_mask, Mask};
-use crate::pipeline::CleanParams;
+use crate::mask::Mask;
+use crate::pipeline::{CleanParams, UsedThresholds};
 use crate::temporal::{bilateral_tile, interpolate_tile, repair_occlusions_tile, TemporalContext};
 
 /// Pixels cleaned together through stages 4–7 in pass 3 (a multiple of every L0 lane
@@ -112,6 +112,8 @@ pub struct StreamSummary {
     pub repaired_samples: usize,
     /// Reflectance scale ρ of stage 8.
     pub reflectance: f32,
+    /// The thresholds used by stages 2 and 4 (measured on the source frames).
+    pub thresholds: UsedThresholds,
 }
 
 /// Runs `produce(0..n)` and `consume(i, item)` for every item in order, overlapping
@@ -197,17 +199,27 @@ pub fn clean_streaming(
     params.bilateral.validate()?;
     let factors = L0Factors::new(frames, &params.l0)?;
     params.illumination.validate()?;
-    let mut det = KeyframeDetector::new(params.keyframe)?;
+    let tau = params.gain_ridge.0;
+    crate::error::check_range("gain_ridge", tau, 0.0, 1.0, "[0, 1]")?;
+    params.keyframe.validate()?;
 
-    // Pass 1: stages 1 + 2.
+    // Pass 1: stages 1 + 2, with the thresholds measured on sampled source frames.
     let first = source(0)?;
     first.validate(0)?;
     let (w, h) = (first.width, first.height);
+    // The first frames (the noise estimate's) are read once and kept for pass 1.
+    let mut head = std::collections::VecDeque::from([first]);
+    let mut used = UsedThresholds::keyframes(params, frames, w * h, |t| {
+        while head.len() <= t {
+            head.push_back(source(head.len())?);
+        }
+        Ok(head[t].clone())
+    })?;
+    let mut det = KeyframeDetector::new(used.keyframe)?;
     let file = BlockFile::create(&opts.scratch, w, h, frames, opts.chunk_frames)?;
     let result = (|| {
-        let mut cc1 = AdjacentColorCorrector::new();
+        let mut cc1 = AdjacentColorCorrector::with_ridge(params.gain_ridge.0)?;
         let mut keyframes = Vec::new();
-        let mut pending = Some(first);
         progress(Progress {
             pass: Pass::ColourKeyframes,
             done: 0,
@@ -219,7 +231,7 @@ pub fn clean_streaming(
             |c| {
                 let mut chunk = Vec::with_capacity(opts.chunk_frames);
                 for t in file.chunk_range(c) {
-                    let f = match pending.take() {
+                    let f = match head.pop_front() {
                         Some(f) => f,
                         None => source(t)?,
                     };
@@ -249,10 +261,7 @@ pub fn clean_streaming(
         )?;
         keyframes.extend(det.finish());
         if keyframes.is_empty() {
-            return Err(TimelapseError::NoKeyframes {
-                frames,
-                repeats: params.keyframe.repeats,
-            });
+            return Err(used.no_keyframes(frames));
         }
         let schedule = KeyframeSchedule::from_keyframes(&keyframes, frames)?;
 
@@ -262,7 +271,7 @@ pub fn clean_streaming(
             done: 0,
             total: frames,
         });
-        let mut cc2 = KeyframeColorCorrector::new();
+        let mut cc2 = KeyframeColorCorrector::with_ridge(params.gain_ridge.0)?;
         let mut key_images: Vec<Frame> = Vec::with_capacity(keyframes.len());
         let mut gains3: Vec<ChannelGains> = Vec::with_capacity(frames);
         pipelined(
@@ -293,7 +302,7 @@ pub fn clean_streaming(
                     .par_iter()
                     .zip(ks.par_iter())
                     .enumerate()
-                    .map(|(i, (f, &k))| keyframe_gains(&key_images[k], f, r.start + i))
+                    .map(|(i, (f, &k))| keyframe_gains(&key_images[k], f, r.start + i, tau))
                     .collect::<Result<Vec<_>>>()?;
                 gains3.extend(g);
                 Ok(())
@@ -312,10 +321,7 @@ pub fn clean_streaming(
             done: 0,
             total: w * h,
         });
-        let masks = key_images
-            .windows(2)
-            .map(|w| keyframe_difference_mask(&w[0], &w[1], params.mask_lab_threshold.0))
-            .collect::<Result<Vec<_>>>()?;
+        let masks = used.masks(params, &key_images)?;
         let ctx = TemporalContext {
             schedule: &schedule,
             keyframes: &key_images,
@@ -436,6 +442,7 @@ pub fn clean_streaming(
             masks,
             repaired_samples: repaired,
             reflectance: rho,
+            thresholds: used,
         })
     })();
     let removed = file.remove();
