@@ -42,7 +42,7 @@ fn psnr_of(m: &serde_json::Value) -> f64 {
 }
 
 #[test]
-fn timelapse_layers_replay_the_cleaned_video() {
+fn timelapse_layers_replay_the_albedo() {
     let dir = tempfile::tempdir().unwrap();
     // Extend the shipped pipeline, small, and replay all layers over the base.
     let base = repo().join("graphs/timelapse.ron");
@@ -55,7 +55,7 @@ fn timelapse_layers_replay_the_cleaned_video() {
                        "recolor.t0": 10.0, "recolor.t1": -1.0, "select.t0": 10.0, "select.t1": -1.0 }},
                 nodes: {{
                     "replay": Node(op: "timelapse.composite", inputs: (layers: "layers.layers")),
-                    "last": Node(op: "frames.pick", params: (index: -1), inputs: (frames: "l0.frames")),
+                    "last": Node(op: "frames.pick", params: (index: -1), inputs: (frames: "albedo.frames")),
                     "check": Node(op: "metrics.compare", inputs: (a: "replay.image", b: "last.image")),
                     "quality_input": Node(op: "timelapse.evaluate", inputs: (cleaned: "video.frames", truth: "video.truth", observed: "video.frames", occluder: "video.occluder", info: "video.info")),
                 }},
@@ -65,7 +65,8 @@ fn timelapse_layers_replay_the_cleaned_video() {
     );
     let outs = run(&g, &[], 2);
     let m = table(get(&outs, "replay_vs_last"));
-    // Changes under the 0.01 threshold are not stored, so allow a little.
+    // The layers are the albedo's (as in the paper); changes under the 0.01 threshold
+    // are not stored, so allow a little.
     let psnr = psnr_of(m);
     assert!(
         psnr > 38.0,
