@@ -61,8 +61,8 @@ params! {
         uniformity_weight: f64 = 3500.0, min = 0.0, max = 1e9;
         /// How patch usage is kept uniform: "occupancy" (ebsynth-style penalty normalised by the expected count) or "retrieval" (StyLit's reverse nearest-neighbour retrieval with the knee-point error budget).
         uniformity: Uniformity = Uniformity::Occupancy;
-        /// Rounds of the StyLit retrieval.
-        retrieval_rounds: usize = 8, min = 1, max = 1000;
+        /// Error-plateau stop: a pyramid level's EM loop ends once the patch energy changes by at most this fraction between two iterations (0: always run search_vote_iters).
+        plateau: f64 = 0.0, min = 0.0, max = 1.0;
         /// Weight of the style channels in the patch distance.
         style_weight: f64 = 1.0, min = 0.0, max = 1e6;
         /// Run a final pass with 3×3 patches at the finest level.
@@ -84,7 +84,7 @@ fn stylit_params(p: &StylitNodeParams) -> sy::StylitParams {
         patchmatch_iters: p.patchmatch_iters,
         uniformity_weight: p.uniformity_weight as f32,
         uniformity: p.uniformity.into(),
-        retrieval_rounds: p.retrieval_rounds,
+        plateau: p.plateau as f32,
         style_weight: p.style_weight as f32,
         extra_pass_3x3: p.extra_pass_3x3,
         seed: p.seed,
@@ -114,7 +114,7 @@ node! {
     /// PatchMatch and search–vote iterations, with uniform patch usage by an
     /// occupancy penalty or StyLit's error-budget retrieval. Deterministic at any
     /// thread count for a given seed.
-    pub mod stylit = "synth.stylit", cites CITE, purity(Purity::Seeded);
+    pub mod stylit = "synth.stylit", cites CITE, purity(Purity::Seeded), version(2);
     params (StylitNodeParams)
     inputs {
         /// Style image(s) (e.g. RGB, or RGB then alpha); their channels are concatenated.
@@ -131,15 +131,19 @@ node! {
         nnf: Image,
         /// Per-pixel patch error (1 channel, f32).
         error: Image,
-        /// Levels, mean patch error, patch energy, max reuse, source coverage.
+        /// Levels, mean patch error, patch energy, max reuse, source coverage, EM iterations and retrieval rounds per level (coarsest first).
         stats: serde_json::Value,
     }
-    run(_ctx, p, inp) {
-        stylit_run(p, inp)
+    run(ctx, p, inp) {
+        stylit_run(ctx, p, inp)
     }
 }
 
-fn stylit_run(p: &StylitNodeParams, inp: stylit::Inputs) -> Result<stylit::Outputs, NodeError> {
+fn stylit_run(
+    ctx: &RunCtx,
+    p: &StylitNodeParams,
+    inp: stylit::Inputs,
+) -> Result<stylit::Outputs, NodeError> {
     let style: Vec<sy::Image> = inp.style.iter().map(|i| to_sy(i)).collect();
     let (src, dst) = (inp.source_guides, inp.target_guides);
     if src.len() != dst.len() {
@@ -163,7 +167,8 @@ fn stylit_run(p: &StylitNodeParams, inp: stylit::Inputs) -> Result<stylit::Outpu
             weight,
         })
         .collect();
-    let out = sy::stylit(&style, &guides, &stylit_params(p)).map_err(sy_err)?;
+    let out = sy::stylit_with_progress(&style, &guides, &stylit_params(p), ctx.progress)
+        .map_err(sy_err)?;
     let (tw, th) = (out.image.width as u32, out.image.height as u32);
     let nnf = out
         .nnf
@@ -186,7 +191,7 @@ fn stylit_run(p: &StylitNodeParams, inp: stylit::Inputs) -> Result<stylit::Outpu
         .map(from_sy)
         .unwrap_or_else(|| Image::zeros(tw, th, 1));
     let s = &out.stats;
-    let stats = serde_json::json!({"levels": s.levels, "mean_patch_error": s.mean_patch_error, "patch_energy": s.patch_energy, "max_reuse": s.max_reuse, "source_coverage": s.source_coverage, "uniformity": p.uniformity.name()});
+    let stats = serde_json::json!({"levels": s.levels, "mean_patch_error": s.mean_patch_error, "patch_energy": s.patch_energy, "max_reuse": s.max_reuse, "source_coverage": s.source_coverage, "uniformity": p.uniformity.name(), "em_iterations": s.em_iterations, "retrieval_rounds": s.retrieval_rounds});
     // (Per-level timings are not part of the output: cached outputs must be deterministic.)
     Ok(stylit::Outputs {
         image: from_sy(&out.image),
@@ -201,7 +206,7 @@ node! {
     /// synthesized with the same seed; flicker is controlled by blurring the
     /// appearance guide (the first pair) and optionally by the previous output as
     /// a temporal guide.
-    pub mod stylit_sequence = "synth.stylit_sequence", cites CITE, purity(Purity::Seeded);
+    pub mod stylit_sequence = "synth.stylit_sequence", cites CITE, purity(Purity::Seeded), version(2);
     params (StylitNodeParams)
     inputs {
         /// Style image(s).

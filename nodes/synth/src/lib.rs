@@ -17,6 +17,6 @@ pub use gaussian::{gaussian_blur, gaussian_kernel};
 pub use guides::{label_color, label_color_guide, stroke_mask_guide};
 pub use image::{concat_channels, psnr, Image};
 pub use stylit::{
-    stylit, stylit_sequence, GuidePair, Nnf, SequenceParams, StylitOutput, StylitParams,
-    StylitStats, UniformityMode,
+    stylit, stylit_sequence, stylit_with_progress, GuidePair, Nnf, SequenceParams, StylitOutput,
+    StylitParams, StylitStats, UniformityMode,
 };

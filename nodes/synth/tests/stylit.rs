@@ -378,15 +378,9 @@ fn sequence_blur_controls_flicker() {
 
 #[test]
 fn texbynum_patch_energy_per_mode() {
-    let Some(root) = shared_data() else {
-        eprintln!("skipping texbynum: INKGRAPH_SHARED_DATA unset or missing");
+    let Some(dir) = shared_data("texbynum_patch_energy_per_mode", "stylit/texbynum") else {
         return;
     };
-    let dir = root.join("stylit/texbynum");
-    if !dir.exists() {
-        eprintln!("skipping texbynum: {} missing", dir.display());
-        return;
-    }
     let load = |n: &str| {
         let i = Image::from_dynamic(&::image::open(dir.join(n)).unwrap());
         i.select_channels(&[0, 1, 2])
@@ -420,4 +414,69 @@ fn texbynum_patch_energy_per_mode() {
         reuse.push(o.stats.max_reuse);
     }
     assert!(reuse[1] < reuse[0] && reuse[2] < reuse[0], "{reuse:?}");
+}
+
+#[test]
+fn shared_data_skips_only_when_unset() {
+    assert_eq!(resolve_shared(None, "stylit/texbynum"), Ok(None));
+    let d = std::env::temp_dir().join(format!("inkgraph-shared-{}", std::process::id()));
+    std::fs::create_dir_all(d.join("stylit/texbynum")).unwrap();
+    assert_eq!(
+        resolve_shared(Some(d.clone().into()), "stylit/texbynum"),
+        Ok(Some(d.join("stylit/texbynum")))
+    );
+    let e = resolve_shared(Some(d.clone().into()), "stylit/facestyle").unwrap_err();
+    assert!(
+        e.contains("INKGRAPH_SHARED_DATA") && e.contains("facestyle"),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn progress_is_weighted_by_pixels_and_reaches_the_total() {
+    let style = vec![smooth_texture(48, 40, 4)];
+    let g = position_guide(48, 40);
+    let guides = vec![GuidePair {
+        source: g.clone(),
+        target: position_guide(64, 48),
+        weight: 1.0,
+    }];
+    for (mode, plateau) in [
+        (UniformityMode::Occupancy, 0.0),
+        (UniformityMode::Retrieval, 0.0),
+        (UniformityMode::Occupancy, 0.5),
+    ] {
+        let p = StylitParams {
+            uniformity: mode,
+            plateau,
+            ..Default::default()
+        };
+        let seen = std::sync::Mutex::new(Vec::new());
+        let out = stylit_with_progress(&style, &guides, &p, &|d, t| {
+            seen.lock().unwrap().push((d, t))
+        })
+        .unwrap();
+        let seen = seen.into_inner().unwrap();
+        let total = seen[0].1;
+        // Every level's pixels times the EM iterations (64×48, 32×24, …).
+        let nl = out.stats.levels;
+        assert!(nl >= 2);
+        let px: u64 = (0..nl).map(|l| (64u64 >> l) * (48u64 >> l)).sum();
+        assert_eq!(total, px * 6, "{mode:?}");
+        assert!(seen.iter().all(|&(_, t)| t == total));
+        assert!(seen.windows(2).all(|w| w[1].0 > w[0].0), "{seen:?}");
+        assert_eq!(seen.last().unwrap().0, total);
+        let iters: usize = out.stats.em_iterations.iter().sum();
+        if plateau == 0.0 {
+            assert_eq!(seen.len(), 6 * nl);
+            assert_eq!(out.stats.em_iterations, vec![6; nl]);
+        } else {
+            // A plateau of 50 % stops every level after its second iteration.
+            assert!(iters < 6 * nl, "{:?}", out.stats.em_iterations);
+        }
+        if mode == UniformityMode::Retrieval {
+            assert!(out.stats.retrieval_rounds.iter().all(|&r| r >= 6));
+        }
+    }
 }

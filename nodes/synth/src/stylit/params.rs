@@ -22,7 +22,7 @@ pub enum UniformityMode {
     Occupancy,
     /// StyLit's reverse nearest-neighbour retrieval with an error budget (Fišer et al. 2016,
     /// Sec. 5): rounds of source→target matching, each accepting the matches below the knee point
-    /// of the sorted error curve.
+    /// of the sorted error curve, until every target patch is covered.
     Retrieval,
 }
 
@@ -38,21 +38,21 @@ pub struct StylitParams {
     pub search_vote_iters: usize,
     /// PatchMatch iterations per search step. Default value: 4.
     pub patchmatch_iters: usize,
-    /// Uniformity weight λ of [`UniformityMode::Occupancy`] (in `Retrieval` mode it applies to
-    /// the leftover target patches only); `0` disables it. In units of the
-    /// patch SSD (8-bit levels², see `stylit`). Default value: 3500.
+    /// Uniformity weight λ of [`UniformityMode::Occupancy`] (unused by `Retrieval`); `0`
+    /// disables it. In units of the patch SSD (8-bit levels², see `stylit`). Default value: 3500.
     pub uniformity_weight: f32,
     /// Uniformity mode. Default value: [`UniformityMode::Occupancy`].
     pub uniformity: UniformityMode,
-    /// Maximum reverse-retrieval rounds per search step in [`UniformityMode::Retrieval`]
-    /// (target patches still uncovered afterwards get a plain forward match). Default value: 8.
-    pub retrieval_rounds: usize,
+    /// Error-plateau stop of the EM loop of a level: stop once the total patch energy after a
+    /// search step changed by at most this fraction from the previous step's; `0` always runs
+    /// `search_vote_iters`. Default value: 0.0.
+    pub plateau: f32,
     /// Weight of the style channels (all style images together) in the patch distance, split
     /// evenly over the style channels. Default value: 1.0.
     pub style_weight: f32,
     /// ebsynth's stop threshold, in 8-bit levels: after a vote, only target patches overlapping a
-    /// pixel whose style changed by more than this are searched again; `0` searches all. Default
-    /// value: 5.0.
+    /// pixel whose style changed by more than this are searched (or, in `Retrieval` mode,
+    /// retrieved) again; `0` searches all. Default value: 5.0.
     pub stop_threshold: f32,
     /// Run a final pass with 3×3 patches at the finest level. Default value: false.
     pub extra_pass_3x3: bool,
@@ -62,6 +62,8 @@ pub struct StylitParams {
     pub output_nnf: bool,
     /// Also return the per-pixel patch error. Default value: false.
     pub output_error: bool,
+    /// Also return the source-patch usage counts in [`StylitStats::usage`]. Default value: false.
+    pub output_usage: bool,
 }
 
 impl Default for StylitParams {
@@ -73,13 +75,14 @@ impl Default for StylitParams {
             patchmatch_iters: 4,
             uniformity_weight: 3500.0,
             uniformity: UniformityMode::Occupancy,
-            retrieval_rounds: 8,
+            plateau: 0.0,
             style_weight: 1.0,
             stop_threshold: 5.0,
             extra_pass_3x3: false,
             seed: 0,
             output_nnf: false,
             output_error: false,
+            output_usage: false,
         }
     }
 }
@@ -106,8 +109,15 @@ pub struct StylitStats {
     pub max_reuse: u32,
     /// Fraction of valid source patches used at least once.
     pub source_coverage: f64,
-    /// Seconds spent per level, coarsest first.
+    /// Seconds spent per level, coarsest first (then the 3×3 pass, if any).
     pub level_seconds: Vec<f64>,
+    /// EM (search–vote) iterations run per level, coarsest first (then the 3×3 pass).
+    pub em_iterations: Vec<usize>,
+    /// Retrieval rounds per level, summed over its EM iterations (0 in `Occupancy` mode).
+    pub retrieval_rounds: Vec<usize>,
+    /// How many target pixels map to each source patch centre, row-major over the source (if
+    /// `output_usage`).
+    pub usage: Option<Vec<u32>>,
 }
 
 /// Result of [`stylit`](super::stylit).
@@ -161,6 +171,7 @@ impl StylitParams {
         check_range("uniformity_weight", self.uniformity_weight, 0.0, 1e12)?;
         check_range("style_weight", self.style_weight, 0.0, 1e6)?;
         check_range("stop_threshold", self.stop_threshold, 0.0, 255.0)?;
+        check_range("plateau", self.plateau, 0.0, 1.0)?;
         Ok(())
     }
 }

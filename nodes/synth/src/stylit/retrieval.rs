@@ -1,20 +1,38 @@
 //! StyLit's uniform-usage NNF retrieval (Fišer et al. 2016, Sec. 5).
 //!
 //! Instead of letting every target patch pick its best source patch (which reuses a few source
-//! patches and washes out the style), source patches are matched *in reverse* to the target:
-//! in each round every source patch finds its best still-uncovered target patch (a reverse
-//! PatchMatch), the matching errors are sorted, the knee point of the sorted curve
-//! ([`super::knee`]) sets the error budget, and matches within the budget are accepted (each
-//! target patch takes the first, lowest-error source patch that claims it). Target patches left
-//! uncovered wait for the next round, and all source patches are available again in each round:
-//! a source patch is used at most once per round, so usage stays near-uniform, while matches
-//! above the budget are never forced. Target patches still uncovered after `rounds` rounds (or once at
-//! most 1% of the target is left) get a forward match with the occupancy penalty (weight
-//! `uniformity_weight`, counting all current assignments).
+//! patches and washes out the style), source patches are matched *in reverse* to the target.
+//! Each round:
+//! 1. every source patch finds its nearest still-uncovered target patch (a reverse PatchMatch
+//!    over the source, restricted to uncovered targets);
+//! 2. each uncovered target that some source patch found keeps its lowest-error claimant;
+//! 3. these errors are sorted, a hyperbola is fitted and its knee point ([`super::knee`]) sets
+//!    the error budget; the claims within the budget are accepted and cover their targets;
+//! 4. all source patches are available again in the next round, which works on the targets
+//!    left uncovered.
+//!
+//! The rounds repeat until every target patch is covered; there is no fallback. From the second
+//! EM iteration of a level on, only the target patches near a pixel whose style changed by more
+//! than ebsynth's stop threshold are retrieved again (the others keep their source patch), as
+//! in the occupancy mode. At least one
+//! claim is accepted per round (the knee index is ≥ 0, and after re-seating every source patch
+//! points at an uncovered target), so the loop ends after at most `target pixels` rounds.
+//!
+//! Choices where the paper is silent:
+//! - the reverse field starts, in round 1, from the inverse of the forward field of the
+//!   previous EM iteration (each source patch takes its best forward claimant), others from a
+//!   random uncovered target;
+//! - ties between claimants of one target go to the lower source index, ties in the sorted
+//!   errors to the lower target index (determinism);
+//! - from round 2 on only the source patches whose target got covered (re-seated onto a random
+//!   uncovered target) search again, with ⌈iters/2⌉ PatchMatch iterations: the others still hold
+//!   their best uncovered target of the previous round, the uncovered set only shrank;
+//! - each PatchMatch step of a source patch also tries one random uncovered target, so small
+//!   leftover sets are found without scanning the whole target.
 
 use super::knee::knee_index;
 use super::level::Level;
-use super::patchmatch::{forward_patchmatch, Field, Occupancy, RngKey};
+use super::patchmatch::{Field, RngKey};
 use super::tiles::{mix, phases, tile_rng, Tile};
 use rand::Rng;
 use rayon::prelude::*;
@@ -22,77 +40,72 @@ use rayon::prelude::*;
 /// Per-step figures of the retrieval.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct RetrievalReport {
+    /// Rounds until every target patch was covered.
     pub rounds: usize,
-    pub leftover: usize,
+    /// Target patches covered in each round (they sum to the target's pixel count).
+    pub accepted: Vec<usize>,
 }
 
-struct Reverse<'a> {
-    lv: &'a Level<'a>,
+struct Reverse<'a, 'b> {
+    lv: &'a Level<'b>,
     covered: &'a [bool],
-    avail: &'a [bool],
+    search: &'a [bool],
     uncovered: &'a [u32],
 }
 
-/// Replaces the forward NNF `f` by the StyLit retrieval.
+/// Replaces the forward NNF `f` by the StyLit retrieval, on the target patches where `active`
+/// is true (all if `None`); the others keep their match (ebsynth's stop criterion, see
+/// [`super::vote::active_mask`]).
 pub(crate) fn retrieve(
     lv: &Level,
     f: &mut Field,
-    rounds: usize,
+    active: Option<&[bool]>,
     pm_iters: usize,
-    lambda: f32,
     key: RngKey,
 ) -> RetrievalReport {
-    let (tw, th, sw, sh) = (lv.tw, lv.th, lv.sw, lv.sh);
-    let nt = tw * th;
-    let ns = sw * sh;
-    let valid: Vec<bool> = (0..ns)
-        .map(|i| lv.valid_src((i % sw) as i32, (i / sw) as i32))
-        .collect();
-    // Reverse field initialised from the inverse of the current forward field.
+    let (tw, sw) = (lv.tw, lv.sw);
+    let nt = tw * lv.th;
+    let ns = sw * lv.sh;
     let mut rnnf = vec![[-1i32, -1]; ns];
-    let mut rerr = vec![f32::INFINITY; ns];
-    for t in 0..nt {
+    let mut best_err = vec![f32::INFINITY; ns];
+    let is_active = |t: usize| active.is_none_or(|a| a[t]);
+    for t in (0..nt).filter(|&t| is_active(t)) {
         let s = f.nnf[t];
         let si = s[1] as usize * sw + s[0] as usize;
-        if f.err[t] < rerr[si] {
-            rerr[si] = f.err[t];
+        if f.err[t] < best_err[si] {
+            best_err[si] = f.err[t];
             rnnf[si] = [(t % tw) as i32, (t / tw) as i32];
         }
     }
-    let mut covered = vec![false; nt];
-    let mut avail = valid.clone();
-    let mut uncovered: Vec<u32> = (0..nt as u32).collect();
-    let mut report = RetrievalReport::default();
-    for round in 0..rounds {
-        // Stop once at most 1% of the target is left: those patches get a forward match.
-        if uncovered.len() * 100 <= nt {
-            break;
-        }
-        // Every round starts with all source patches available again: within a round each
-        // source patch is used at most once, so usage grows by at most one per round.
-        avail.clone_from(&valid);
-        report.rounds = round + 1;
-        // Re-seat reverse matches that point at covered (or no) targets.
-        let nu = uncovered.len() as u64;
-        rnnf.par_iter_mut()
-            .zip(rerr.par_iter_mut())
-            .enumerate()
-            .for_each(|(si, (t, e))| {
-                if !avail[si] {
-                    return;
-                }
-                if t[0] < 0 || covered[t[1] as usize * tw + t[0] as usize] {
-                    let h = mix(key.seed
-                        ^ mix(key.level ^ mix(key.step ^ mix(round as u64 ^ mix(si as u64)))));
-                    let ti = uncovered[(h % nu) as usize] as usize;
-                    *t = [(ti % tw) as i32, (ti / tw) as i32];
-                }
-                *e = lv.ssd(*t, [(si % sw) as i32, (si / sw) as i32], f32::INFINITY);
-            });
+    let mut rerr = vec![f32::INFINITY; ns];
+    let mut covered: Vec<bool> = (0..nt).map(|t| !is_active(t)).collect();
+    let mut search = vec![true; ns];
+    let mut uncovered: Vec<u32> = (0..nt as u32).filter(|&t| is_active(t as usize)).collect();
+    let to_cover = uncovered.len();
+    let mut claim: Vec<(f32, u32)> = vec![(f32::INFINITY, u32::MAX); nt];
+    let mut round = 0usize;
+    let mut accepted = Vec::new();
+    while !uncovered.is_empty() {
+        let mode = if round == 0 {
+            Reseat::SearchAll
+        } else {
+            Reseat::SearchStale
+        };
+        reseat(
+            lv,
+            &mut rnnf,
+            &mut rerr,
+            &mut search,
+            &covered,
+            &uncovered,
+            key,
+            round,
+            mode,
+        );
         let ctx = Reverse {
             lv,
             covered: &covered,
-            avail: &avail,
+            search: &search,
             uncovered: &uncovered,
         };
         let iters = if round == 0 {
@@ -101,49 +114,89 @@ pub(crate) fn retrieve(
             pm_iters.div_ceil(2)
         };
         reverse_patchmatch(&ctx, &mut rnnf, &mut rerr, iters, key, round);
-        // Each claimed target keeps its lowest-error claimant; the knee of the sorted errors of
-        // these unique claims sets the budget.
-        let mut order: Vec<(f32, u32)> = (0..ns)
-            .filter(|&si| avail[si])
-            .map(|si| (rerr[si], si as u32))
-            .collect();
-        order.par_sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        let mut claimed = vec![false; nt];
-        let mut claims: Vec<(f32, u32, u32)> = Vec::new();
-        for &(e, si) in &order {
-            let t = rnnf[si as usize];
+        // Each uncovered target keeps its lowest-error claimant (lower source index on ties).
+        for (si, (t, &e)) in rnnf.iter().zip(&rerr).enumerate() {
             let ti = t[1] as usize * tw + t[0] as usize;
-            if !covered[ti] && !claimed[ti] {
-                claimed[ti] = true;
-                claims.push((e, si, ti as u32));
+            if !covered[ti] && e < claim[ti].0 {
+                claim[ti] = (e, si as u32);
             }
         }
-        if claims.is_empty() {
-            break;
-        }
+        let mut claims: Vec<(f32, u32)> = uncovered
+            .iter()
+            .filter(|&&ti| claim[ti as usize].1 != u32::MAX)
+            .map(|&ti| (claim[ti as usize].0, ti))
+            .collect();
+        claims.par_sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         let errs: Vec<f32> = claims.iter().map(|c| c.0).collect();
         let k = knee_index(&errs);
-        for &(e, si, ti) in &claims[..=k] {
+        accepted.push(k + 1);
+        for &(e, ti) in &claims[..=k] {
             let ti = ti as usize;
+            let si = claim[ti].1 as usize;
             covered[ti] = true;
-            avail[si as usize] = false;
-            f.nnf[ti] = [(si as usize % sw) as i32, (si as usize / sw) as i32];
+            f.nnf[ti] = [(si % sw) as i32, (si / sw) as i32];
             f.err[ti] = e;
         }
+        for &ti in &uncovered {
+            claim[ti as usize] = (f32::INFINITY, u32::MAX);
+        }
         uncovered.retain(|&t| !covered[t as usize]);
+        round += 1;
     }
-    report.leftover = uncovered.len();
-    if !uncovered.is_empty() {
-        let active: Vec<bool> = covered.iter().map(|&c| !c).collect();
-        let mut occ = Occupancy::from_field(lv, f);
-        let key2 = RngKey {
-            step: mix(key.step ^ 0xF0F0),
-            ..key
-        };
-        forward_patchmatch(lv, f, &mut occ, Some(&active), pm_iters, lambda, key2);
+    debug_assert_eq!(accepted.iter().sum::<usize>(), to_cover);
+    RetrievalReport {
+        rounds: round,
+        accepted,
     }
-    let _ = th;
-    report
+}
+
+/// Which source patches search in a round.
+#[derive(Clone, Copy, PartialEq)]
+enum Reseat {
+    /// Round 0: all.
+    SearchAll,
+    /// Later rounds: those whose target got covered (re-seated onto a random uncovered one).
+    SearchStale,
+}
+
+/// Points every source patch whose target is covered (or unset) at a random uncovered target
+/// and marks the patches that search this round (see [`Reseat`]); in round 0 every error is
+/// recomputed (the target style changed since the forward field was measured).
+#[allow(clippy::too_many_arguments)]
+fn reseat(
+    lv: &Level,
+    rnnf: &mut [[i32; 2]],
+    rerr: &mut [f32],
+    search: &mut [bool],
+    covered: &[bool],
+    uncovered: &[u32],
+    key: RngKey,
+    round: usize,
+    mode: Reseat,
+) {
+    let (tw, sw) = (lv.tw, lv.sw);
+    let nu = uncovered.len() as u64;
+    rnnf.par_iter_mut()
+        .zip(rerr.par_iter_mut())
+        .zip(search.par_iter_mut())
+        .enumerate()
+        .for_each(|(si, ((t, e), s))| {
+            let stale = t[0] < 0 || covered[t[1] as usize * tw + t[0] as usize];
+            if stale {
+                let h =
+                    mix(key.seed
+                        ^ mix(key.level ^ mix(key.step ^ mix(round as u64 ^ mix(si as u64)))));
+                let ti = uncovered[(h % nu) as usize] as usize;
+                *t = [(ti % tw) as i32, (ti / tw) as i32];
+            }
+            *s = match mode {
+                Reseat::SearchAll => true,
+                Reseat::SearchStale => stale,
+            };
+            if *s || round == 0 {
+                *e = lv.ssd(*t, [(si % sw) as i32, (si / sw) as i32], f32::INFINITY);
+            }
+        });
 }
 
 fn reverse_patchmatch(
@@ -220,7 +273,7 @@ fn reverse_tile(
         let x = (t.x0 + k % w) as i32;
         let y = (t.y0 + k / w) as i32;
         let si = y as usize * sw + x as usize;
-        if !ctx.avail[si] {
+        if !ctx.search[si] {
             continue;
         }
         let sp = [x, y];

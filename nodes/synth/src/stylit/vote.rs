@@ -30,9 +30,8 @@ pub(crate) fn vote(lv: &Level, nnf: &[[i32; 2]], out: &mut [f32]) {
                         let s = nnf[qy as usize * tw + qx as usize];
                         let sx = (s[0] + dx).clamp(0, sw as i32 - 1) as usize;
                         let sy = (s[1] + dy).clamp(0, sh as i32 - 1) as usize;
-                        let si = (sy * sw + sx) * ns;
-                        for (a, &v) in acc.iter_mut().zip(&lv.src_style[si..si + ns]) {
-                            *a += v;
+                        for (k, a) in acc.iter_mut().enumerate() {
+                            *a += lv.src_style(sx, sy, k);
                         }
                         n += 1.0;
                     }

@@ -35,11 +35,37 @@ pub fn position_guide(w: usize, h: usize) -> Image {
     })
 }
 
-pub fn shared_data() -> Option<std::path::PathBuf> {
-    let p = std::path::PathBuf::from(std::env::var("INKGRAPH_SHARED_DATA").ok()?);
-    if p.exists() {
-        Some(p)
+/// Where a real-data test finds `sub` (e.g. `stylit/texbynum`) under the shared data folder
+/// named by `var` (the value of `INKGRAPH_SHARED_DATA`): `Ok(None)` when the variable is unset
+/// (a fresh clone: the test skips), `Err` when it is set but `sub` is not there (CI: the test
+/// fails).
+pub fn resolve_shared(
+    var: Option<std::ffi::OsString>,
+    sub: &str,
+) -> Result<Option<std::path::PathBuf>, String> {
+    let Some(root) = var else {
+        return Ok(None);
+    };
+    let dir = std::path::PathBuf::from(root).join(sub);
+    if dir.is_dir() {
+        Ok(Some(dir))
     } else {
-        None
+        Err(format!(
+            "INKGRAPH_SHARED_DATA is set but {} is not a directory",
+            dir.display()
+        ))
+    }
+}
+
+/// The shared data folder `sub` for a real-data test: `None` (printing that the test skips)
+/// when `INKGRAPH_SHARED_DATA` is unset; panics when it is set but `sub` is missing.
+pub fn shared_data(test: &str, sub: &str) -> Option<std::path::PathBuf> {
+    match resolve_shared(std::env::var_os("INKGRAPH_SHARED_DATA"), sub) {
+        Ok(Some(d)) => Some(d),
+        Ok(None) => {
+            eprintln!("{test}: SKIPPED, INKGRAPH_SHARED_DATA is unset (needs {sub})");
+            None
+        }
+        Err(e) => panic!("{test}: {e}"),
     }
 }
