@@ -243,7 +243,7 @@ fn histogram(usage: &[u32], w: usize, h: usize, colour: [f32; 3]) -> Image {
         let b = (x / bw).min(bins - 1);
         let bar = ((1 + hist[b]) as f64).log10() / top * (h - 2) as f64;
         let on = (h - 1 - y) as f64 <= bar && x % bw != bw - 1 && hist[b] > 0;
-        let tick = b % 8 == 0 && y >= h - 3;
+        let tick = b.is_multiple_of(8) && y >= h - 3;
         px.copy_from_slice(if on {
             &colour
         } else if tick {

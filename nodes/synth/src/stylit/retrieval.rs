@@ -42,7 +42,9 @@ use rayon::prelude::*;
 pub(crate) struct RetrievalReport {
     /// Rounds until every target patch was covered.
     pub rounds: usize,
-    /// Target patches covered in each round (they sum to the target's pixel count).
+    /// Target patches covered in each round (they sum to the retrieved target patches; read by
+    /// the tests).
+    #[cfg_attr(not(test), allow(dead_code))]
     pub accepted: Vec<usize>,
 }
 
