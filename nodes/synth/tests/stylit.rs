@@ -391,7 +391,7 @@ fn texbynum_patch_energy_per_mode() {
         target: load("target_segment.png"),
         weight: 1.0,
     }];
-    let mut reuse = Vec::new();
+    let (mut reuse, mut mean) = (Vec::new(), Vec::new());
     for (name, mode, lambda) in [
         ("off", UniformityMode::Occupancy, 0.0),
         ("occupancy", UniformityMode::Occupancy, 1000.0),
@@ -412,8 +412,13 @@ fn texbynum_patch_energy_per_mode() {
             o.stats.source_coverage
         );
         reuse.push(o.stats.max_reuse);
+        mean.push(o.stats.mean_patch_error);
     }
     assert!(reuse[1] < reuse[0] && reuse[2] < reuse[0], "{reuse:?}");
+    // Regression bounds from the f32 implementation before the u16 buffers (commit 471c536):
+    // mean patch error 885.0 (occupancy) and 1694.5 (retrieval), max reuse 12 in both.
+    assert!(mean[1] <= 885.0 && mean[2] <= 1694.5, "{mean:?}");
+    assert!(reuse[1] <= 12 && reuse[2] <= 12, "{reuse:?}");
 }
 
 #[test]
