@@ -270,8 +270,12 @@ fn compare_writes_compare_json_and_a_sheet_png() {
         v["after"]["a"]["psnr"].as_f64().unwrap() > v["after"]["b"]["psnr"].as_f64().unwrap(),
         "less noise, better PSNR: {v:#}"
     );
-    // The sheet: A on top of B, one 48x40 cell each, readable as PNG.
+    // The sheet: A on top of B, one 48x40 cell each with a one-line caption
+    // (9 px of text and 2 of margin), readable as PNG.
     let sheet = image::open(ws.path("cmp/den.png")).expect("den.png is a PNG");
-    assert_eq!((sheet.width(), sheet.height()), (48 + 8, 2 * 40 + 12));
+    assert_eq!(
+        (sheet.width(), sheet.height()),
+        (48 + 8, 2 * (40 + 11) + 12)
+    );
     assert!(ws.path("cmp/gm.png").is_file());
 }

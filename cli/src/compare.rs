@@ -7,9 +7,10 @@ use std::sync::Arc;
 use anyhow::{Context, Result};
 use clap::Args;
 use inkgraph_graph::export::write_png;
-use inkgraph_graph::report::thumbnail;
+use inkgraph_graph::preview::thumbnail;
 use inkgraph_graph::{Engine, Image, Registry, RunOptions, Value};
-use inkgraph_nodes::basic::{image_metrics, sheet::grid};
+use inkgraph_nodes::basic::image_metrics;
+use inkgraph_nodes::basic::sheet::{captioned_grid, pick_frames, Cell};
 
 use crate::common;
 use crate::GraphArgs;
@@ -83,15 +84,15 @@ fn run_graph(
     Ok(Some(vals))
 }
 
-fn frames_of(v: &Value, k: usize) -> Result<Vec<Image>> {
+/// Up to `k` frames of a value with their captions (`frame i` for sequences,
+/// spread over the sequence as in contact sheets).
+fn frames_of(v: &Value, k: usize) -> Result<Vec<(Image, Option<String>)>> {
     Ok(match v {
-        Value::Image(i) => vec![(**i).clone()],
-        Value::Frames(s) => {
-            let k = k.min(s.len);
-            (0..k)
-                .map(|j| s.frame(if k == 1 { 0 } else { j * (s.len - 1) / (k - 1) }))
-                .collect::<Result<_, _>>()?
-        }
+        Value::Image(i) => vec![((**i).clone(), None)],
+        Value::Frames(s) => pick_frames(s.len, k, &[])
+            .into_iter()
+            .map(|f| Ok((s.frame(f)?, Some(format!("frame {f}")))))
+            .collect::<Result<_>>()?,
         _ => vec![],
     })
 }
@@ -144,7 +145,7 @@ pub fn compare(reg: &Registry, a: CompareArgs) -> Result<i32> {
                     continue;
                 }
                 let mut metrics = Vec::new();
-                for (p, q) in fa.iter().zip(&fb) {
+                for ((p, _), (q, _)) in fa.iter().zip(&fb) {
                     if p.same_shape(q) {
                         metrics.push(image_metrics(p, q));
                     }
@@ -157,12 +158,19 @@ pub fn compare(reg: &Registry, a: CompareArgs) -> Result<i32> {
                         Some(v.iter().sum::<f64>() / v.len() as f64)
                     }
                 };
-                let cells: Vec<Image> = fa
+                let cell = |side: &str, (f, cap): &(Image, Option<String>)| Cell {
+                    image: thumbnail(f, 256),
+                    caption: vec![match cap {
+                        Some(c) => format!("{side} {c}"),
+                        None => side.to_string(),
+                    }],
+                };
+                let cells: Vec<Cell> = fa
                     .iter()
-                    .chain(fb.iter())
-                    .map(|f| thumbnail(f, 256))
+                    .map(|f| cell("A", f))
+                    .chain(fb.iter().map(|f| cell("B", f)))
                     .collect();
-                let sheet = grid(&cells, fa.len(), 4);
+                let sheet = captioned_grid(&cells, fa.len(), 4, 1);
                 let sp = out.join(format!("{name}.png"));
                 write_png(&sheet, &sp).map_err(|e| anyhow::anyhow!("{}: {e}", sp.display()))?;
                 let fmt = |v: Option<f64>, p: usize| {

@@ -27,7 +27,7 @@ pub fn render(rx: Receiver<Event>, json: bool, quiet: bool) {
         ProgressDrawTarget::hidden()
     });
     let style = ProgressStyle::with_template(
-        "{prefix:>24.bold} [{bar:30.cyan/blue}] {pos}/{len} {msg} eta {eta}",
+        "{prefix:>24.bold} [{bar:30.cyan/blue}] {percent:>3}% {msg} {elapsed} eta {eta}",
     )
     .unwrap()
     .progress_chars("=> ");

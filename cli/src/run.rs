@@ -8,7 +8,7 @@ use std::time::Instant;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use inkgraph_graph::events::Summary;
-use inkgraph_graph::exec::RunOutcome;
+use inkgraph_graph::exec::{worker_threads, RunOutcome};
 use inkgraph_graph::export::export;
 use inkgraph_graph::plan::Plan;
 use inkgraph_graph::report::{write_report, write_thumbs, OutputReport, RunReport};
@@ -161,14 +161,17 @@ pub fn run(reg: &Registry, a: RunArgs) -> Result<i32> {
             a.allow_outside_out,
         )?;
         if !a.no_report {
+            let (graph_nodes, graph_edges) = RunReport::graph_of(&plan);
             let report = RunReport {
                 graph: a.graph.display().to_string(),
                 variant: v.label.clone(),
                 ok: outcome.ok,
-                threads: a.threads,
+                threads: worker_threads(a.threads),
                 wall_ms,
                 nodes: outcome.nodes.clone(),
                 outputs,
+                graph_nodes,
+                graph_edges,
             };
             let (_, html) =
                 write_report(&report, &out_dir.join("report")).context("writing the run report")?;
@@ -261,7 +264,12 @@ pub fn write_outputs(
             Some(p) if !allow_outside => p,
             _ => {
                 let files = export(&engine.registry, &value, out_dir, &name, allow_outside)?;
-                let thumbs = write_thumbs(&value, &out_dir.join("report").join("thumbs"), &name);
+                let thumbs = write_thumbs(
+                    &engine.registry,
+                    &value,
+                    &out_dir.join("report").join("thumbs"),
+                    &name,
+                );
                 let rel: Vec<&Path> = files
                     .iter()
                     .map(|f| f.strip_prefix(out_dir).unwrap_or(f))

@@ -154,7 +154,7 @@ fn write_value(
             let p = dir.join(format!("{name}.obj"));
             fs::write(&p, m.to_obj()).map_err(|e| e.to_string())?;
             files.push(p);
-            let prev = crate::report::render_mesh_preview(m, 512);
+            let prev = crate::preview::render_mesh_preview(m, 512);
             let pp = dir.join(format!("{name}_preview.png"));
             write_png(&prev, &pp)?;
             files.push(pp);

@@ -25,6 +25,7 @@ pub mod node;
 pub mod params;
 pub mod plan;
 pub mod ports;
+pub mod preview;
 pub mod registry;
 pub mod report;
 pub mod session;

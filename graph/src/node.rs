@@ -75,6 +75,9 @@ pub struct OpSpec {
     /// FrameSeq input (plus whole non-sequence inputs and params), so a farm
     /// can compute the output chunk by chunk ([`Op::seq_info`], [`Op::run_frames`]).
     pub item_parallel: bool,
+    /// The op reads the names (`node.port`) of its input connections, e.g. to
+    /// caption them ([`RunCtx::input_names`]); the names enter its keys.
+    pub names_inputs: bool,
 }
 
 impl OpSpec {
@@ -89,6 +92,7 @@ impl OpSpec {
             outputs: vec![],
             uses_frame_range: false,
             item_parallel: false,
+            names_inputs: false,
         }
     }
     pub fn version(mut self, v: u32) -> Self {
@@ -113,6 +117,11 @@ impl OpSpec {
     }
     pub fn frame_range(mut self) -> Self {
         self.uses_frame_range = true;
+        self
+    }
+    /// Declare that the op reads its input connections' names (they enter its keys).
+    pub fn names_inputs(mut self) -> Self {
+        self.names_inputs = true;
         self
     }
     /// Declare the op item-parallel (one FrameSeq output; implement
@@ -283,6 +292,9 @@ pub struct RunCtx<'a> {
     pub limits: Limits,
     /// Folder of the graph file (relative paths are already resolved).
     pub base_dir: PathBuf,
+    /// Per input port, per connection: `node.port` of the source, for ops
+    /// with `names_inputs` (empty otherwise).
+    pub input_names: Vec<Vec<String>>,
 }
 
 impl RunCtx<'_> {

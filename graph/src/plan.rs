@@ -5,7 +5,9 @@
 //! declared context such as the frame range, and the inputs' plan keys).
 //! The exec key is the same hash with the inputs' content ids in place of their
 //! plan keys; it is computed by the executor once inputs exist. Node ids,
-//! comments, formatting and param order never enter a key.
+//! comments, formatting and param order never enter a key, except the input
+//! connections' `node.port` names of an op that declares `names_inputs`
+//! (contact sheets caption their cells with them).
 
 use std::path::{Path, PathBuf};
 
@@ -152,6 +154,16 @@ impl Plan {
                 }
             }
         }
+        if spec.names_inputs {
+            h.update(b"names");
+            for port in self.input_names(i) {
+                h.update(&(port.len() as u64).to_le_bytes());
+                for name in port {
+                    h.update(&(name.len() as u64).to_le_bytes());
+                    h.update(name.as_bytes());
+                }
+            }
+        }
         if spec.purity == Purity::Impure {
             h.update(b"impure");
             h.update(&self.ctx.run_nonce.to_le_bytes());
@@ -163,6 +175,22 @@ impl Plan {
             }
         }
         h.finalize().into()
+    }
+
+    /// Per input port of node `i`, per connection: `node.port` of the source.
+    pub fn input_names(&self, i: usize) -> Vec<Vec<String>> {
+        let nodes = &self.graph.nodes;
+        nodes[i]
+            .inputs
+            .iter()
+            .map(|port| {
+                port.iter()
+                    .map(|&(s, o)| {
+                        format!("{}.{}", nodes[s].id, nodes[s].op.spec().outputs[o].name)
+                    })
+                    .collect()
+            })
+            .collect()
     }
 
     /// Nodes needed for `goals`, in topological order.

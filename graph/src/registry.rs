@@ -14,12 +14,17 @@ use crate::value::{Codecs, CustomDecoder, Value};
 pub type CustomExporter =
     fn(&Value, &std::path::Path, &str) -> std::io::Result<Vec<std::path::PathBuf>>;
 
+/// Preview pictures of a custom value for the run report: `(name suffix, image)`
+/// pairs, e.g. a few layers of a layer stack or a render of a mesh.
+pub type CustomPreview = fn(&Value) -> Vec<(String, crate::value::Image)>;
+
 /// Known ops and custom value types.
 #[derive(Default, Clone)]
 pub struct Registry {
     ops: BTreeMap<&'static str, Arc<dyn DynOp>>,
     pub codecs: Codecs,
     exporters: BTreeMap<&'static str, CustomExporter>,
+    previews: BTreeMap<&'static str, CustomPreview>,
     type_docs: BTreeMap<&'static str, &'static str>,
 }
 
@@ -65,6 +70,12 @@ impl Registry {
         self
     }
 
+    /// Add the report's preview of a custom value type (registered or not yet).
+    pub fn register_preview(&mut self, name: &'static str, preview: CustomPreview) -> &mut Self {
+        self.previews.insert(name, preview);
+        self
+    }
+
     pub fn get(&self, name: &str) -> Option<&Arc<dyn DynOp>> {
         self.ops.get(name)
     }
@@ -91,6 +102,10 @@ impl Registry {
 
     pub fn exporter(&self, ty: &str) -> Option<CustomExporter> {
         self.exporters.get(ty).copied()
+    }
+
+    pub fn preview(&self, ty: &str) -> Option<CustomPreview> {
+        self.previews.get(ty).copied()
     }
 
     pub fn type_docs(&self) -> &BTreeMap<&'static str, &'static str> {

@@ -8,6 +8,7 @@
 pub mod basic;
 pub mod convert;
 pub mod io;
+pub mod previews;
 pub mod relief;
 pub mod synth;
 pub mod timelapse;
@@ -31,4 +32,5 @@ pub fn register_all(reg: &mut Registry) {
     timelapse::register(reg);
     synth::register(reg);
     relief::register(reg);
+    previews::register(reg);
 }

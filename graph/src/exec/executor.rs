@@ -206,14 +206,18 @@ pub trait Executor: Send {
     fn run(&mut self, schedule: &Schedule, job: &Job, state: &mut RunState);
 }
 
-fn pool(threads: usize) -> rayon::ThreadPool {
-    let threads = if threads == 0 {
+/// The worker threads a run with `--threads requested` uses (0: one per core).
+pub fn worker_threads(requested: usize) -> usize {
+    if requested == 0 {
         std::thread::available_parallelism().map_or(1, |n| n.get())
     } else {
-        threads
-    };
+        requested
+    }
+}
+
+fn pool(threads: usize) -> rayon::ThreadPool {
     rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
+        .num_threads(worker_threads(threads))
         .thread_name(|i| format!("inkgraph-{i}"))
         .build()
         .expect("thread pool")

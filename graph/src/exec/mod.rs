@@ -15,7 +15,8 @@ use std::sync::Arc;
 use crossbeam_channel::Sender;
 
 pub use executor::{
-    Executor, ExecutorKind, Job, MultiThreaded, NodeResult, RunState, Schedule, SingleThreaded,
+    worker_threads, Executor, ExecutorKind, Job, MultiThreaded, NodeResult, RunState, Schedule,
+    SingleThreaded,
 };
 pub use node::Done;
 pub use node::{Slot, Slots};

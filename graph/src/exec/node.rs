@@ -237,6 +237,11 @@ impl Engine {
             frames: plan.ctx.frames.filter(|_| spec.uses_frame_range),
             limits: opts.limits,
             base_dir: plan.graph.base_dir.clone(),
+            input_names: if spec.names_inputs {
+                plan.input_names(i)
+            } else {
+                vec![]
+            },
         }
     }
 

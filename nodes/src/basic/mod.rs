@@ -1,5 +1,6 @@
 //! General-purpose nodes: generators, filters, metrics, contact sheets, scalars.
 
+pub mod font;
 pub mod kernels;
 pub mod sheet;
 

@@ -168,7 +168,7 @@ fn preview_run(ctx: &RunCtx, p: &preview::Params, seq: &FrameSeq) -> Result<File
     let n = seq.len;
     let mut frames = (0..n).map(move |i| {
         r.frame(i)
-            .map(|f| inkgraph_graph::report::thumbnail(&f, p.max_size))
+            .map(|f| inkgraph_graph::preview::thumbnail(&f, p.max_size))
             .map_err(NodeError::from)
     });
     let bytes = match p.format {
@@ -196,7 +196,7 @@ fn preview_run(ctx: &RunCtx, p: &preview::Params, seq: &FrameSeq) -> Result<File
         }
         PreviewFormat::Mp4 => {
             let first = seq.frame(0)?;
-            let t = inkgraph_graph::report::thumbnail(&first, p.max_size);
+            let t = inkgraph_graph::preview::thumbnail(&first, p.max_size);
             let scratch = std::env::temp_dir().join("inkgraph-preview");
             video::encode_mp4(&mut frames, t.width, t.height, p.fps, &scratch)?
         }
