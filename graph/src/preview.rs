@@ -50,7 +50,7 @@ pub fn over_checker(img: &Image) -> Image {
         for x in 0..w {
             let s = (y * w + x) * 4;
             let a = rgba[s + 3] as f32 / 255.0;
-            let light = ((x as u32 / CHECKER) + (y as u32 / CHECKER)) % 2 == 0;
+            let light = ((x as u32 / CHECKER) + (y as u32 / CHECKER)).is_multiple_of(2);
             let bg = if light { 0.8 } else { 0.6 };
             for k in 0..3 {
                 out[(y * w + x) * 3 + k] = rgba[s + k] as f32 / 255.0 * a + bg * (1.0 - a);

@@ -266,7 +266,7 @@ fn paste_over_checker(out: &mut [f32], w: u32, img: &Image, ox: usize, oy: usize
             let s = (y as usize * img.width as usize + x as usize) * 4;
             let a = rgba[s + 3] as f32 / 255.0;
             let d = ((oy + y as usize) * w as usize + ox + x as usize) * 3;
-            let bg = if ((x / CHECKER) + (y / CHECKER)) % 2 == 0 {
+            let bg = if ((x / CHECKER) + (y / CHECKER)).is_multiple_of(2) {
                 0.8
             } else {
                 0.6
