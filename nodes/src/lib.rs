@@ -8,6 +8,7 @@
 pub mod basic;
 pub mod convert;
 pub mod io;
+pub mod previews;
 pub mod register;
 pub mod relief;
 pub mod synth;
@@ -33,4 +34,5 @@ pub fn register_all(reg: &mut Registry) {
     synth::register(reg);
     relief::register(reg);
     register::register(reg);
+    previews::register(reg);
 }
