@@ -111,7 +111,7 @@ fn main() {
             .ok()
             .and_then(|v| v.parse().ok())
         {
-            opts.alpha_ramp = a;
+            opts.alpha = inkgraph_relief::constraints::AlphaRule::Smoothstep(a);
         }
         let r = reconstruct(&d.parts, &d.annotation, &opts).unwrap();
         let base = reconstruct_baseline(&r, w, h, 10.0).unwrap();

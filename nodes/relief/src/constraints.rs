@@ -42,6 +42,10 @@ pub struct Constraints {
     pub alpha: Vec<Vec<f64>>,
     /// Per part vertex: lies on a merge line as the top part.
     pub merged: Vec<Vec<bool>>,
+    /// Per part vertex: an outline vertex of a top part lying over a bottom part it
+    /// merges into (merge lines included): the paper's subset B (§4) of the movable
+    /// inflation boundary.
+    pub over_bottom: Vec<Vec<bool>>,
 }
 
 impl Constraints {
@@ -49,6 +53,32 @@ impl Constraints {
     pub fn locate(&self, g: usize) -> (usize, usize) {
         let p = self.offsets.partition_point(|&o| o <= g) - 1;
         (p, g - self.offsets[p])
+    }
+}
+
+/// How the Robin α (Eq. 9) runs along a top part's outline where it merges.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AlphaRule {
+    /// The paper's rule (§4, "We use the same technique for specification of Robin
+    /// boundary conditions"): on the merge line (the interconnection line) α lies in the
+    /// part's `alpha_merge` range, default [0, 0.2] — linear in arclength from
+    /// `alpha_merge.0` at the middle of each merge run to `alpha_merge.1` at its end
+    /// vertices; on
+    /// the rest of the outline over the bottom part it is interpolated linearly from
+    /// `alpha_merge.1` at the merge line to the part's `alpha` (default 1) at the first
+    /// outline vertex outside the bottom part (its border); elsewhere `alpha`. Where the
+    /// merge line runs up to the bottom's border, α steps from 0.2 to 1 over one edge.
+    Linear,
+    /// Smoothstep ramps over this arclength (px): on the merge line α rises from
+    /// `alpha_merge.0` to `alpha_merge.1` over the last `ramp` px before its ends, and past
+    /// the ends on to `alpha` over another `ramp` px, so α has no step.
+    Smoothstep(f64),
+}
+
+impl Default for AlphaRule {
+    /// The paper's linear rule.
+    fn default() -> Self {
+        AlphaRule::Linear
     }
 }
 
@@ -97,17 +127,14 @@ fn dist_to_polyline(p: [f64; 2], line: &[(f64, f64)]) -> f64 {
     best
 }
 
-/// Builds C=, C≤, C≥ and the Robin α of every part (paper §3.1–3.2). `margin` is the
-/// depth gap of the inequalities (px, default 0.5); `ramp` the arclength (px) of the
-/// smooth (smoothstep) ramps of α along the outline: on the merge line α rises from
-/// `alpha_merge.0` to `alpha_merge.1` over the last `ramp` px before its ends, and past
-/// the ends it rises on from `alpha_merge.1` to the outline's `alpha` over another `ramp`
-/// px, so α has no step where the outline leaves the bottom part.
+/// Builds C=, C≤, C≥ and the Robin α of every part (paper §3.1–3.3, Eq. 13 and §4's
+/// α rule, see [`AlphaRule`]). `margin` is the depth gap of the inequalities (px; 0 is
+/// the paper's plain `h_front ≥ h_back`).
 pub fn build_constraints(
     dm: &DrawingMesh,
     ann: &Annotation,
     margin: f64,
-    ramp: f64,
+    rule: AlphaRule,
 ) -> Result<Constraints> {
     let names: Vec<String> = dm.parts.iter().map(|p| p.name.clone()).collect();
     let idx = |n: &str| names.iter().position(|m| m == n);
@@ -272,61 +299,31 @@ pub fn build_constraints(
         }
         weld[i] = id_of_root[r];
     }
+    // outline vertices of each part over a bottom part it merges into (the paper's B)
+    let over_bottom: Vec<Vec<bool>> = dm
+        .parts
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            let mut ob = vec![false; p.vertices.len()];
+            for &i in &p.boundary {
+                ob[i] = merged[k][i]
+                    || p.global[i].is_some_and(|g| {
+                        merge_of
+                            .keys()
+                            .any(|&(t, b)| t == k && maps[b].contains_key(&g))
+                    });
+            }
+            ob
+        })
+        .collect();
     // Robin alpha along each outline
-    let mut alpha = Vec::with_capacity(np);
-    for (k, p) in dm.parts.iter().enumerate() {
-        let prm = ann.params(&p.name);
-        let mut a = vec![1.0; p.vertices.len()];
-        let lp = &p.boundary;
-        let m = lp.len();
-        // arclength distance along the loop to the nearest non-merged (`dist_out`) and
-        // merged (`dist_in`) vertex
-        let seg = |s: usize| {
-            let (u, v) = (p.vertices[lp[s]], p.vertices[lp[(s + 1) % m]]);
-            (u[0] - v[0]).hypot(u[1] - v[1])
-        };
-        let loop_dist = |src: &dyn Fn(usize) -> bool| {
-            let mut dist = vec![f64::INFINITY; m];
-            for (s, &i) in lp.iter().enumerate() {
-                if src(i) {
-                    dist[s] = 0.0;
-                }
-            }
-            for _ in 0..2 {
-                for s in 0..m {
-                    let nx = (s + 1) % m;
-                    dist[nx] = dist[nx].min(dist[s] + seg(s));
-                }
-                for s in (0..m).rev() {
-                    let pv = (s + m - 1) % m;
-                    dist[pv] = dist[pv].min(dist[s] + seg(pv));
-                }
-            }
-            dist
-        };
-        let dist_out = loop_dist(&|i| !merged[k][i]);
-        let dist_in = loop_dist(&|i| merged[k][i]);
-        let smooth = |t: f64| {
-            let t = t.clamp(0.0, 1.0);
-            t * t * (3.0 - 2.0 * t)
-        };
-        let (lo, hi) = prm.alpha_merge;
-        for (s, &i) in lp.iter().enumerate() {
-            a[i] = if merged[k][i] {
-                let w = if dist_out[s].is_finite() {
-                    smooth(1.0 - dist_out[s] / ramp)
-                } else {
-                    1.0
-                };
-                lo + (hi - lo) * w
-            } else if dist_in[s].is_finite() {
-                hi + (prm.alpha - hi) * smooth(dist_in[s] / ramp)
-            } else {
-                prm.alpha
-            };
-        }
-        alpha.push(a);
-    }
+    let alpha = dm
+        .parts
+        .iter()
+        .enumerate()
+        .map(|(k, p)| outline_alpha(p, &merged[k], &over_bottom[k], ann.params(&p.name), rule))
+        .collect();
     // equality-welded pairs that carry an inequality are contradictions
     for q in &inequalities {
         if weld[q.front] == weld[q.back] && margin > 0.0 {
@@ -351,5 +348,125 @@ pub fn build_constraints(
         margin,
         alpha,
         merged,
+        over_bottom,
     })
+}
+
+/// Arclength distance along the closed outline `lp` of `p` from every outline position
+/// to the nearest one where `src` holds (∞ when none does).
+fn loop_dist(p: &crate::mesh::PartMesh, src: &dyn Fn(usize) -> bool) -> Vec<f64> {
+    let lp = &p.boundary;
+    let m = lp.len();
+    let seg = |s: usize| {
+        let (u, v) = (p.vertices[lp[s]], p.vertices[lp[(s + 1) % m]]);
+        (u[0] - v[0]).hypot(u[1] - v[1])
+    };
+    let mut dist = vec![f64::INFINITY; m];
+    for (s, &i) in lp.iter().enumerate() {
+        if src(i) {
+            dist[s] = 0.0;
+        }
+    }
+    for _ in 0..2 {
+        for s in 0..m {
+            let nx = (s + 1) % m;
+            dist[nx] = dist[nx].min(dist[s] + seg(s));
+        }
+        for s in (0..m).rev() {
+            let pv = (s + m - 1) % m;
+            dist[pv] = dist[pv].min(dist[s] + seg(pv));
+        }
+    }
+    dist
+}
+
+/// The Robin α of one part's vertices (1 off the outline) by `rule`; `merged` and
+/// `inside` (over a bottom part this one merges into) per vertex.
+fn outline_alpha(
+    p: &crate::mesh::PartMesh,
+    merged: &[bool],
+    inside: &[bool],
+    prm: crate::annotation::PartParams,
+    rule: AlphaRule,
+) -> Vec<f64> {
+    let mut a = vec![1.0; p.vertices.len()];
+    let lp = &p.boundary;
+    let (lo, hi) = prm.alpha_merge;
+    let dist_out = loop_dist(p, &|i| !merged[i]);
+    let dist_in = loop_dist(p, &|i| merged[i]);
+    match rule {
+        AlphaRule::Smoothstep(ramp) => {
+            let smooth = |t: f64| {
+                let t = t.clamp(0.0, 1.0);
+                t * t * (3.0 - 2.0 * t)
+            };
+            for (s, &i) in lp.iter().enumerate() {
+                a[i] = if merged[i] {
+                    let w = if dist_out[s].is_finite() {
+                        smooth(1.0 - dist_out[s] / ramp)
+                    } else {
+                        1.0
+                    };
+                    lo + (hi - lo) * w
+                } else if dist_in[s].is_finite() {
+                    hi + (prm.alpha - hi) * smooth(dist_in[s] / ramp)
+                } else {
+                    prm.alpha
+                };
+            }
+        }
+        AlphaRule::Linear => {
+            let runs = merge_run_positions(p, merged);
+            let dist_border = loop_dist(p, &|i| !inside[i]);
+            for (s, &i) in lp.iter().enumerate() {
+                a[i] = if merged[i] {
+                    match runs[s] {
+                        Some((t, len)) if len > 0.0 => {
+                            hi - (hi - lo) * (1.0 - (2.0 * t / len - 1.0).abs())
+                        }
+                        _ => hi,
+                    }
+                } else if inside[i] && dist_in[s].is_finite() && dist_border[s].is_finite() {
+                    let t = dist_in[s] / (dist_in[s] + dist_border[s]);
+                    hi + (prm.alpha - hi) * t
+                } else {
+                    prm.alpha
+                };
+            }
+        }
+    }
+    a
+}
+
+/// Per outline position on a merge run: its arclength from the run's first vertex and the
+/// run's arclength (first to last vertex); `None` off the runs and on a run that is the
+/// whole outline.
+fn merge_run_positions(p: &crate::mesh::PartMesh, merged: &[bool]) -> Vec<Option<(f64, f64)>> {
+    let lp = &p.boundary;
+    let m = lp.len();
+    let seg = |s: usize| {
+        let (u, v) = (p.vertices[lp[s % m]], p.vertices[lp[(s + 1) % m]]);
+        (u[0] - v[0]).hypot(u[1] - v[1])
+    };
+    let mut out = vec![None; m];
+    let Some(start) = (0..m).find(|&s| !merged[lp[s]]) else {
+        return out;
+    };
+    let mut s = (start + 1) % m;
+    while s != start {
+        if merged[lp[s]] {
+            let mut run = vec![(s, 0.0)];
+            let mut t = 0.0;
+            while merged[lp[(s + 1) % m]] {
+                t += seg(s);
+                s = (s + 1) % m;
+                run.push((s, t));
+            }
+            for (r, tr) in run {
+                out[r] = Some((tr, t));
+            }
+        }
+        s = (s + 1) % m;
+    }
+    out
 }

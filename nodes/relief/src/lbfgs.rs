@@ -206,6 +206,17 @@ pub fn minimize(
     x0: Vec<f64>,
     o: &Options,
 ) -> Outcome {
+    minimize_observed(eval, precond, x0, o, &mut |_| {})
+}
+
+/// [`minimize`], calling `on_iteration(iterations)` after every accepted step.
+pub fn minimize_observed(
+    eval: &mut dyn FnMut(&[f64], &mut [f64]) -> f64,
+    precond: &dyn Fn(&mut [f64]),
+    x0: Vec<f64>,
+    o: &Options,
+    on_iteration: &mut dyn FnMut(u64),
+) -> Outcome {
     let mut x = x0;
     let mut g = vec![0.0; x.len()];
     let mut f = eval(&x, &mut g);
@@ -272,6 +283,7 @@ pub fn minimize(
         g = p.g;
         pg = pgn;
         iterations += 1;
+        on_iteration(iterations);
     };
     Outcome {
         decrement: dot(&g, &pg),

@@ -18,7 +18,9 @@ pub mod lbfgs;
 pub mod mesh;
 pub mod metrics;
 pub mod nonlinear;
+pub mod nonlinear_paper;
 pub mod operators;
+pub mod pits;
 pub mod render;
 pub mod seamless;
 pub mod shift;
@@ -41,13 +43,15 @@ pub struct ReliefOptions {
     pub mesh: MeshOptions,
     /// Douglas–Peucker tolerance in px. Default value: 0.75.
     pub simplify_eps: f64,
-    /// Depth margin of the inequalities, px. Default value: 0.5.
+    /// Depth margin of the inequalities, px; 0 is the paper's plain `h_front ≥ h_back`
+    /// (Eq. 13). Default value: 0.0.
     pub margin: f64,
-    /// Arclength (px) over which α ramps from `alpha_merge.0` to `.1` at merge-line ends.
-    /// Default value: 12.0.
-    pub alpha_ramp: f64,
+    /// The Robin α rule along merging outlines. Default value: the paper's linear rule.
+    pub alpha: constraints::AlphaRule,
     /// Mass matrix kind. Default value: Voronoi.
     pub mass: MassKind,
+    /// The QP's linear term. Default value: the paper's (Eq. 12).
+    pub linear_term: shift::LinearForm,
 }
 
 impl Default for ReliefOptions {
@@ -55,9 +59,10 @@ impl Default for ReliefOptions {
         Self {
             mesh: MeshOptions::default(),
             simplify_eps: 0.75,
-            margin: 0.5,
-            alpha_ramp: 12.0,
+            margin: 0.0,
+            alpha: constraints::AlphaRule::Linear,
             mass: MassKind::Voronoi,
+            linear_term: shift::LinearForm::Paper,
         }
     }
 }
@@ -165,7 +170,7 @@ pub fn build_geometry(
 )> {
     let (names, dm) = mesh_timed(parts, ann, opts, &mut StageTimes::default())?;
     let ops = part_operators(&dm, opts.mass);
-    let cons = constraints::build_constraints(&dm, ann, opts.margin, opts.alpha_ramp)?;
+    let cons = constraints::build_constraints(&dm, ann, opts.margin, opts.alpha)?;
     let merges = merge_pairs(&names, ann);
     Ok((dm, ops, cons, merges))
 }
@@ -253,7 +258,7 @@ pub fn reconstruct_timed(
             let mut t = std::time::Instant::now();
             let ops = part_operators(&dm, opts.mass);
             let t_ops = lap(&mut t);
-            let cons = constraints::build_constraints(&dm, ann, opts.margin, opts.alpha_ramp)?;
+            let cons = constraints::build_constraints(&dm, ann, opts.margin, opts.alpha)?;
             let t_cons = lap(&mut t);
             let f = inflate_all(&dm, &ops, &cons, ann)?;
             Ok((ops, cons, f, [t_ops, t_cons, lap(&mut t)]))
@@ -271,7 +276,7 @@ pub fn reconstruct_timed(
     (times.operators, times.constraints, times.inflate) = (t_ops, t_cons, t_inf);
     times.seamless = t_seam;
     let mut t = std::time::Instant::now();
-    let qp = shift::assemble_qp(&ops, &lap_k, &km, &f, &cons);
+    let qp = shift::assemble_qp_form(&ops, &lap_k, &km, &f, &cons, opts.linear_term);
     times.assemble = lap(&mut t);
     let (h, stats) = shift::solve_qp(&qp, &names)?;
     times.qp = lap(&mut t);

@@ -95,7 +95,49 @@ pub fn kept_masses(
         .collect()
 }
 
-/// Builds the seamless mesh from per-part heights (welded unknowns `h`).
+/// The back-most parts: those in front of no other part (no inequality row with them in
+/// front) and merging into none (no merge line as the top part).
+pub fn back_most_parts(cons: &Constraints) -> Vec<usize> {
+    (0..cons.offsets.len() - 1)
+        .filter(|&k| {
+            !cons.inequalities.iter().any(|q| q.front_part == k)
+                && !cons.merged[k].iter().any(|&m| m)
+        })
+        .collect()
+}
+
+/// Welded unknowns on the base plane: the outline vertices of the back-most parts
+/// ([`back_most_parts`]) with Dirichlet α = 1 (held in the image plane by Eq. 9).
+pub fn base_plane_vertices(dm: &DrawingMesh, cons: &Constraints) -> Vec<usize> {
+    let mut out: Vec<usize> = back_most_parts(cons)
+        .into_iter()
+        .flat_map(|k| {
+            dm.parts[k]
+                .boundary
+                .iter()
+                .filter(move |&&i| cons.alpha[k][i] >= 1.0)
+                .map(move |&i| cons.weld[cons.offsets[k] + i])
+        })
+        .collect();
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
+/// The height of the base plane: the mean of `h` over [`base_plane_vertices`] (0 when
+/// there are none). The seamless mesh subtracts it, so those outlines lie at z = 0 (all
+/// of them exactly where they are level, e.g. one part alone: h = f = 0 there) and every
+/// other part keeps its place relative to them.
+pub fn base_plane(dm: &DrawingMesh, cons: &Constraints, h: &[f64]) -> f64 {
+    let v = base_plane_vertices(dm, cons);
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.iter().map(|&i| h[i]).sum::<f64>() / v.len() as f64
+}
+
+/// Builds the seamless mesh from per-part heights (welded unknowns `h`), shifted so the
+/// base plane ([`base_plane`]) is z = 0.
 pub fn seamless_mesh(
     dm: &DrawingMesh,
     cons: &Constraints,
@@ -149,8 +191,11 @@ pub fn seamless_mesh(
     seam.sort_unstable();
     seam.dedup();
     let (wf, hf) = (width.max(1) as f64, height.max(1) as f64);
+    let z0 = base_plane(dm, cons, h);
     ReliefMesh {
-        positions: (0..nw).map(|i| [pos2[i][0], -pos2[i][1], h[i]]).collect(),
+        positions: (0..nw)
+            .map(|i| [pos2[i][0], -pos2[i][1], h[i] - z0])
+            .collect(),
         uvs: pos2.iter().map(|p| [p[0] / wf, 1.0 - p[1] / hf]).collect(),
         triangles,
         tri_part,

@@ -1,4 +1,4 @@
-//! The QP shift (paper §3.2, Eq. 4): minimise `½ hᵀ L h − hᵀ L f` subject to the
+//! The QP shift (paper §3.2–3.3, Eq. 10–13): minimise `½ hᵀ L h − hᵀ L f` subject to the
 //! correspondence (in)equalities. Equalities (C=) are exact by welding unknowns; the
 //! inequalities `h_front ≥ h_back + margin` (C≤, C≥) are handled by a primal active-set
 //! loop around the one faer Cholesky factorisation of the equality-only problem (exact
@@ -57,7 +57,9 @@ impl QpProblem {
 /// mesh ([`crate::seamless::seamless_laplacians`]); welding makes `Σ_k P_kᵀ L_k P_k` the
 /// Laplacian `L` of the re-connected mesh, so h is one membrane across merge lines.
 ///
-/// Linear term ([`LinearTerm`]): the kept-triangle form `Σ_k P_kᵀ L_k f_k` (the gradient
+/// Linear term ([`LinearForm`], default [`LinearForm::Paper`]): Eq. 12's `hᵀ L f`,
+/// `r = Σ_k P_kᵀ L_k f_k` ([`paper_linear_term`]). The option
+/// [`LinearForm::Diffused`] ([`LinearTerm`]) takes the kept-triangle form `Σ_k P_kᵀ L_k f_k` (the gradient
 /// of `Σ_k ½ ‖∇h − ∇f_k‖²` over the kept triangles; it balances on each connected
 /// component) split into rows kept in place — each vertex's interior source `W_k L_k^own f_k`
 /// (`L_k^own = ops[k].l` over all of part k's triangles, `W_k = m_kept/m`) — and the
@@ -66,8 +68,8 @@ impl QpProblem {
 /// the fluxes are a line source that creases the seam (54° on the snowman, every seam edge
 /// counted); dropped, they
 /// leave a net source that had to be spread over the whole mesh and tilted every part (the
-/// side views' parts bent backwards). Here they are diffused by heat over
-/// [`SEAM_DIFFUSION`] px on the seamless mesh (`M_s (M_s + w² L)⁻¹`, which keeps their
+/// side views' parts bent backwards). There they are diffused by heat over
+/// `w` px ([`SEAM_DIFFUSION`] = 7 px) on the seamless mesh (`M_s (M_s + w² L)⁻¹`, which keeps their
 /// sum), so the top part's base follows the bottom part's slope over ~w px.
 pub fn assemble_qp(
     ops: &[Operators],
@@ -76,7 +78,63 @@ pub fn assemble_qp(
     f: &[Vec<f64>],
     cons: &Constraints,
 ) -> QpProblem {
-    assemble_qp_with(ops, lap, kept_mass, f, cons, SEAM_DIFFUSION)
+    assemble_qp_form(ops, lap, kept_mass, f, cons, LinearForm::default())
+}
+
+/// The QP's linear term `r`: the paper's `L f` (Eq. 12) or the diffused merge-line flux.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LinearForm {
+    /// Exactly Eq. 12 on the re-connected mesh: `r = Σ_k P_kᵀ (L_k + ε M_k) f_k` with
+    /// `L_k` part k's kept-triangle Laplacian (the welded sum is `L f`, `f` per part).
+    Paper,
+    /// [`LinearTerm`] with the merge-line flux diffused over this width (px; 0 leaves it
+    /// on the line). [`SEAM_DIFFUSION`] is the width picked by a sweep on the generated
+    /// drawings.
+    Diffused(f64),
+}
+
+impl Default for LinearForm {
+    /// The paper's form.
+    fn default() -> Self {
+        LinearForm::Paper
+    }
+}
+
+/// [`assemble_qp`] with the chosen linear term.
+pub fn assemble_qp_form(
+    ops: &[Operators],
+    lap: &[Csc],
+    kept_mass: &[Vec<f64>],
+    f: &[Vec<f64>],
+    cons: &Constraints,
+    form: LinearForm,
+) -> QpProblem {
+    match form {
+        LinearForm::Diffused(w) => assemble_qp_with(ops, lap, kept_mass, f, cons, w),
+        LinearForm::Paper => {
+            let r = paper_linear_term(ops, lap, cons, f);
+            qp_from(quadratic_term(ops, lap, cons), r, cons)
+        }
+    }
+}
+
+/// Eq. 12's `L f` on the welded unknowns: `Σ_k P_kᵀ (L_k + ε M_k) f_k`, `L_k` part k's
+/// kept-triangle Laplacian, `ε M_k` the tie-breaker of [`quadratic_term`].
+pub fn paper_linear_term(
+    ops: &[Operators],
+    lap: &[Csc],
+    cons: &Constraints,
+    f: &[Vec<f64>],
+) -> Vec<f64> {
+    let mut r = vec![0.0; cons.n_welded];
+    for (k, o) in ops.iter().enumerate() {
+        let off = cons.offsets[k];
+        let lf = lap[k].mul_vec(&f[k]);
+        for i in 0..lf.len() {
+            r[cons.weld[off + i]] += lf[i] + TIE_BREAK * o.m[i] * f[k][i];
+        }
+    }
+    r
 }
 
 /// [`assemble_qp`] with the width (px) of the merge-line source diffusion (0: the source
@@ -92,6 +150,10 @@ pub fn assemble_qp_with(
     let q = quadratic_term(ops, lap, cons);
     let b = LinearTerm::new(ops, lap, kept_mass, cons, width);
     let r = b.apply(ops, cons, f);
+    qp_from(q, r, cons)
+}
+
+fn qp_from(q: Csc, r: Vec<f64>, cons: &Constraints) -> QpProblem {
     let rows = cons
         .inequalities
         .iter()

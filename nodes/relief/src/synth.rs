@@ -199,3 +199,73 @@ pub fn fish(scale: f64) -> Drawing {
 pub fn all(scale: f64) -> Vec<Drawing> {
     vec![snowman(scale), bunny(scale), fish(scale)]
 }
+
+/// A held-out drawing from `seed` (the seam comparison's drawings that chose no width or
+/// threshold): a body ellipse with 2–4 limbs (ellipses reaching out of its border at
+/// random angles, each merging into it and lying in front), one of them with a part of
+/// its own merging into the limb (a hand). Sizes from the seed, canvas 240 × 240 px at
+/// scale 1.
+pub fn held_out(seed: u64, scale: f64) -> Drawing {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+    let s = scale;
+    let (w, h) = ((240.0 * s) as usize, (240.0 * s) as usize);
+    let (bx, by) = (120.0, 120.0);
+    let (ba, bb) = (rng.gen_range(45.0..65.0), rng.gen_range(35.0..55.0));
+    let brot: f64 = rng.gen_range(-0.5..0.5);
+    let mut parts = vec![raster(
+        "body",
+        w,
+        h,
+        ellipse(bx * s, by * s, ba * s, bb * s, brot),
+    )];
+    let mut annotation = Annotation {
+        order: vec!["body".into()],
+        ..Default::default()
+    };
+    let limbs = rng.gen_range(2..=4usize);
+    let phase: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
+    for l in 0..limbs {
+        let ang =
+            phase + std::f64::consts::TAU * (l as f64 + rng.gen_range(-0.15..0.15)) / limbs as f64;
+        let (dx, dy) = (ang.cos(), ang.sin());
+        // the body's border along that direction (rotated ellipse)
+        let (c, sn) = (brot.cos(), brot.sin());
+        let (u, v) = (c * dx + sn * dy, -sn * dx + c * dy);
+        let rb = 1.0 / ((u / ba).powi(2) + (v / bb).powi(2)).sqrt();
+        let (la, lb) = (rng.gen_range(18.0..28.0), rng.gen_range(8.0..14.0));
+        let reach = rb + la * rng.gen_range(0.35..0.6);
+        let (cx, cy) = (bx + dx * reach, by + dy * reach);
+        let name = format!("limb{l}");
+        parts.push(raster(
+            &name,
+            w,
+            h,
+            ellipse(cx * s, cy * s, la * s, lb * s, ang),
+        ));
+        annotation.order.push(name.clone());
+        annotation.merges.push(merge(&name, "body"));
+        if l == 0 {
+            let r = rng.gen_range(7.0..10.0);
+            let (hx, hy) = (cx + dx * (la - 0.3 * r), cy + dy * (la - 0.3 * r));
+            parts.push(raster(
+                "hand",
+                w,
+                h,
+                ellipse(hx * s, hy * s, r * s, r * s, 0.0),
+            ));
+            annotation.order.push("hand".into());
+            annotation.merges.push(merge("hand", &name));
+        }
+    }
+    Drawing {
+        name: format!("held_out_{seed}"),
+        parts,
+        annotation,
+    }
+}
+
+/// The held-out drawings of the seam comparison (seeds 101, 202, 303).
+pub fn held_out_all(scale: f64) -> Vec<Drawing> {
+    [101, 202, 303].map(|s| held_out(s, scale)).into()
+}

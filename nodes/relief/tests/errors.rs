@@ -97,7 +97,13 @@ fn infeasible_depth_cycle_is_reported() {
         r#"(relations: [(a: "a", b: "b", rel: Above), (a: "b", b: "c", rel: Above), (a: "c", b: "a", rel: Above)])"#,
     )
     .unwrap();
-    let e = reconstruct(&parts, &ann, &opts()).unwrap_err();
+    // with the paper's plain inequalities (margin 0) the cycle is met by equal depths;
+    // a positive margin makes it infeasible
+    let o = ReliefOptions {
+        margin: 0.5,
+        ..opts()
+    };
+    let e = reconstruct(&parts, &ann, &o).unwrap_err();
     match e {
         ReliefError::Infeasible { detail } => {
             assert!(detail.contains("`a` in front of `b`"), "{detail}")

@@ -6,57 +6,21 @@ use inkgraph_relief::nonlinear::NonlinearOptions;
 use inkgraph_relief::*;
 use proptest::prelude::*;
 
-fn seams_at(name: &str, max_area: f64) -> (f64, f64, f64, f64) {
-    let d = synth::all(1.0)
-        .into_iter()
-        .find(|d| d.name == name)
-        .expect("drawing");
-    let (w, h) = (d.parts[0].width, d.parts[0].height);
-    let mut opts = ReliefOptions::default();
-    opts.mesh.max_area = max_area;
-    let r = reconstruct(&d.parts, &d.annotation, &opts).unwrap();
-    let base = reconstruct_baseline(&r, w, h, 10.0).unwrap();
-    let (su, sb) = (
-        metrics::seam_sharpness(&r.relief).0,
-        metrics::seam_sharpness(&base).0,
-    );
-    let (au, ab) = (
-        metrics::seam_sharpness_all(&r.relief).0,
-        metrics::seam_sharpness_all(&base).0,
-    );
-    println!(
-        "{name} ({max_area} px²): seam sharpness unified {su:.1} deg, Ink-and-Ray baseline \
-         {sb:.1} deg (every seam edge, silhouette ends included: {au:.1} vs {ab:.1})"
-    );
-    (su, sb, au, ab)
-}
-
-/// Issue #4 target: on every generated drawing the unified result's seams are smoother
-/// than the Ink-and-Ray baseline's ([`metrics::seam_sharpness`]: away from the silhouette
-/// by one outline step, where the merge lines' ends meet the vertical sqrt walls).
-#[test]
-fn every_drawing_seams_smoother_than_baseline() {
-    for name in ["snowman", "bunny", "fish"] {
-        let (su, sb, _, _) = seams_at(name, 25.0);
-        assert!(su < sb, "{name}: unified {su:.1} >= baseline {sb:.1}");
+/// The former defaults the Ritz non-linear form and these regressions were built on: the
+/// diffused QP linear term (7 px), a 0.5 px margin and smoothstep α ramps over 12 px.
+fn former() -> ReliefOptions {
+    ReliefOptions {
+        margin: 0.5,
+        linear_term: shift::LinearForm::Diffused(shift::SEAM_DIFFUSION),
+        alpha: constraints::AlphaRule::Smoothstep(12.0),
+        ..ReliefOptions::default()
     }
 }
 
-/// The same at coarser and finer meshes: the comparison is not a property of one mesh
-/// (with every seam edge counted it flips from one mesh size to the next, e.g. the bunny
-/// 27.8 vs 31.5° at 25 px² but 100.5 vs 27.8° at 16 px²).
-#[test]
-fn seams_smoother_than_baseline_at_other_mesh_sizes() {
-    for area in [9.0, 16.0, 36.0] {
-        for name in ["snowman", "bunny", "fish"] {
-            let (su, sb, _, _) = seams_at(name, area);
-            assert!(
-                su < sb,
-                "{name} at {area} px²: unified {su:.1} >= baseline {sb:.1}"
-            );
-        }
-    }
-}
+// The former `every_drawing_seams_smoother_than_baseline` and
+// `seams_smoother_than_baseline_at_other_mesh_sizes` asserted unified < baseline on the
+// very drawings the diffusion width (7 px) was picked on; removed (issue 17). The
+// held-out comparison is `examples/paper_compare.rs` (nodes/relief/README.md).
 
 /// Why the seam metric leaves out the silhouette: one part, smoothly inflated (no seam at
 /// all), shaped like two overlapping disks. The dihedral angles of the edges at its two
@@ -82,7 +46,7 @@ fn one_smooth_part_is_sharp_at_its_reflex_corners() {
         order: vec!["peanut".into()],
         ..Default::default()
     };
-    let r = reconstruct(&parts, &ann, &ReliefOptions::default()).unwrap();
+    let r = reconstruct(&parts, &ann, &former()).unwrap();
     let mut m = r.relief.clone();
     // reflex corners at (105, 100 ± 24.5) in the image, y up in 3D
     let near =
@@ -129,7 +93,7 @@ fn snowman_parts_are_shifted_not_tilted() {
     // parts by up to 0.42 px/px (the bottom ball's lower half 20 px back); a part that
     // continues its bottom part may follow its slope a little, no more
     let d = synth::snowman(1.0);
-    let r = reconstruct(&d.parts, &d.annotation, &ReliefOptions::default()).unwrap();
+    let r = reconstruct(&d.parts, &d.annotation, &former()).unwrap();
     for (name, sx, sy) in tilts(&r) {
         println!("{name}: tilt of h - f: {sx:.3} x, {sy:.3} y");
         assert!(sx.hypot(sy) < 0.15, "{name}: tilted {sx:.3}, {sy:.3}");
@@ -142,7 +106,7 @@ fn no_inequality_against_covered_vertices() {
     // against vertices that are not in the seamless mesh (their height pinned to the
     // unshifted f by the tie-breaker), which pushed the top parts up in bumps
     for d in synth::all(1.0) {
-        let r = reconstruct(&d.parts, &d.annotation, &ReliefOptions::default()).unwrap();
+        let r = reconstruct(&d.parts, &d.annotation, &former()).unwrap();
         let km = seamless::kept_masses(&r.mesh, &r.merges, operators::MassKind::Voronoi);
         for q in &r.constraints.inequalities {
             for g in [q.front, q.back] {
@@ -223,7 +187,7 @@ fn nl_opts() -> NonlinearOptions {
 fn nonlinear_reference_is_converged() {
     for d in synth::all(1.0) {
         let (w, h) = (d.parts[0].width, d.parts[0].height);
-        let r = reconstruct(&d.parts, &d.annotation, &ReliefOptions::default()).unwrap();
+        let r = reconstruct(&d.parts, &d.annotation, &former()).unwrap();
         let (nl, _) = reconstruct_nonlinear(&r, w, h, &nl_opts()).unwrap();
         assert!(nl.converged, "{}: {} iterations", d.name, nl.iterations);
         let tight = NonlinearOptions {
@@ -261,7 +225,7 @@ fn nonlinear_reference_is_converged() {
 fn nonlinear_close_to_approximation() {
     for d in synth::all(1.0) {
         let (w, h) = (d.parts[0].width, d.parts[0].height);
-        let r = reconstruct(&d.parts, &d.annotation, &ReliefOptions::default()).unwrap();
+        let r = reconstruct(&d.parts, &d.annotation, &former()).unwrap();
         let (nl, m) = reconstruct_nonlinear(&r, w, h, &nl_opts()).unwrap();
         let diff = metrics::mean_rel_difference(&nl.h, &r.h);
         println!(
@@ -272,17 +236,6 @@ fn nonlinear_close_to_approximation() {
         );
         assert!(diff.is_finite() && diff < 0.05, "{}: {diff}", d.name);
         assert!(diff > 0.0, "{}: the non-linear solve did not move", d.name);
-        // the non-linear reference beats the baseline's seams too
-        let base = reconstruct_baseline(&r, w, h, 10.0).unwrap();
-        let (sn, sb) = (
-            metrics::seam_sharpness(&m).0,
-            metrics::seam_sharpness(&base).0,
-        );
-        assert!(
-            sn < sb,
-            "{}: non-linear {sn:.1} >= baseline {sb:.1}",
-            d.name
-        );
     }
 }
 
@@ -293,7 +246,7 @@ fn small_lambda_bnd_releases_outlines() {
     // hardly rise above their outlines; with λ_bnd = 100 they are semi-elliptic domes
     let d = synth::snowman(1.0);
     let (w, h) = (d.parts[0].width, d.parts[0].height);
-    let r = reconstruct(&d.parts, &d.annotation, &ReliefOptions::default()).unwrap();
+    let r = reconstruct(&d.parts, &d.annotation, &former()).unwrap();
     let rise = |lb: f64| -> Vec<f64> {
         let o = NonlinearOptions {
             lambda_bnd: lb,
@@ -339,7 +292,7 @@ fn character(c: &str) -> (ReliefResult, usize, usize) {
         .join("data")
         .join(c);
     let (parts, ann) = annotation::load_parts_dir(&dir).unwrap();
-    let r = reconstruct(&parts, &ann, &ReliefOptions::default()).unwrap();
+    let r = reconstruct(&parts, &ann, &former()).unwrap();
     (r, parts[0].width, parts[0].height)
 }
 

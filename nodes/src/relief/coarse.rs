@@ -6,6 +6,7 @@ use inkgraph_graph::params::Choice;
 use inkgraph_graph::{choice, node, params, Mesh, NodeError};
 use inkgraph_relief as rl;
 
+use super::solvers::{LinearTermChoice, NonlinearEnergy};
 use super::{rl_err, Parts, Relief, CITE};
 
 choice! {
@@ -29,15 +30,23 @@ params! {
         max_area: f64 = 25.0, min = 0.5, max = 1e6;
         /// Smallest triangle angle in degrees.
         min_angle: f64 = 30.0, min = 0.0, max = 33.0;
-        /// Depth margin of the inequality constraints, px.
-        margin: f64 = 0.5, min = 0.0, max = 1e4;
+        /// Depth margin of the inequality constraints, px (0: the paper's plain inequalities).
+        margin: f64 = 0.0, min = 0.0, max = 1e4;
+        /// QP: "paper" (exactly ½hᵀLh − hᵀLf, Eq. 12) or "diffused" (the merge-line flux diffused over `width` px).
+        linear_term: LinearTermChoice = LinearTermChoice::Paper;
+        /// QP, linear_term "diffused": width of the flux diffusion, px.
+        width: f64 = 7.0, min = 0.0, max = 1e4;
         /// Douglas–Peucker tolerance of the traced contours, px.
         simplify: f64 = 0.75, min = 0.0, max = 100.0;
         /// Non-linear: λ_shift.
         lambda_shift: f64 = 1.0, min = 0.0, max = 1e9;
-        /// Non-linear: λ_bnd on ordinary boundaries (100 keeps outlines at depth; 0.01 frees them: a plateau, parts dished below their outlines).
-        lambda_bnd: f64 = 100.0, min = 0.0, max = 1e9;
-        /// Non-linear: λ_bnd on merge lines.
+        /// Non-linear: "paper" (Eq. 3–6 as discretized in §3.3) or "ritz" (the Ritz form over the QP's operators).
+        energy: NonlinearEnergy = NonlinearEnergy::Paper;
+        /// Non-linear, paper: λ_bnd on the subset B (100 gives pits, 0.01 removes them).
+        lambda_bnd: f64 = 0.01, min = 0.0, max = 1e9;
+        /// Non-linear, ritz: λ_bnd on ordinary boundaries (100 keeps outlines at depth; 0.01 frees them).
+        ritz_lambda_bnd: f64 = 100.0, min = 0.0, max = 1e9;
+        /// Non-linear, ritz: λ_bnd on merge lines.
         lambda_bnd_merge: f64 = 0.01, min = 0.0, max = 1e9;
         /// Ink-and-Ray baseline: width of the smoothing band at joins, px.
         band: f64 = 10.0, min = 0.0, max = 1e4;
@@ -52,7 +61,7 @@ node! {
     /// Laplacian and mass matrix, Poisson inflation L f~ = M c with Robin boundaries
     /// and f = d·sqrt(f~), then the QP shift (or the non-linear energy, or the
     /// Ink-and-Ray baseline).
-    pub mod reconstruct = "relief.reconstruct", cites CITE, version(3);
+    pub mod reconstruct = "relief.reconstruct", cites CITE, version(4);
     params (ReconstructParams)
     inputs { /// Part masks and annotation.
         parts: Parts, }
@@ -80,6 +89,7 @@ fn reconstruct_run(
         },
         simplify_eps: p.simplify,
         margin: p.margin,
+        linear_term: p.linear_term.form(p.width),
         ..Default::default()
     };
     let r = rl::reconstruct(&parts.parts, &parts.annotation, &opts).map_err(rl_err)?;
@@ -87,26 +97,55 @@ fn reconstruct_run(
     let mut metrics = serde_json::json!({"method": p.method.name()});
     let mesh = match p.method {
         ReliefMethod::Nonlinear => {
-            let no = rl::nonlinear::NonlinearOptions {
-                lambda_shift: p.lambda_shift,
-                lambda_bnd: p.lambda_bnd,
-                lambda_bnd_merge: p.lambda_bnd_merge,
-                ..Default::default()
+            let nl_h = match p.energy {
+                NonlinearEnergy::Paper => {
+                    let po = rl::nonlinear_paper::PaperOptions {
+                        lambda_shift: p.lambda_shift,
+                        lambda_bnd: p.lambda_bnd,
+                        ..Default::default()
+                    };
+                    let nl = rl::nonlinear_paper::solve_paper(
+                        &r.mesh,
+                        &r.constraints,
+                        &r.merges,
+                        &r.c,
+                        &r.d,
+                        &r.h,
+                        opts.mass,
+                        &po,
+                        &|_, _| {},
+                    )
+                    .map_err(rl_err)?;
+                    metrics["nonlinear_iterations"] = serde_json::json!(nl.iterations);
+                    metrics["nonlinear_energy"] = serde_json::json!(nl.energy);
+                    metrics["nonlinear_converged"] = serde_json::json!(nl.converged);
+                    metrics["nonlinear_max_violation"] = serde_json::json!(nl.max_violation);
+                    nl.h
+                }
+                NonlinearEnergy::Ritz => {
+                    let no = rl::nonlinear::NonlinearOptions {
+                        lambda_shift: p.lambda_shift,
+                        lambda_bnd: p.ritz_lambda_bnd,
+                        lambda_bnd_merge: p.lambda_bnd_merge,
+                        ..Default::default()
+                    };
+                    let (nl, _) = rl::reconstruct_nonlinear(&r, w, h, &no).map_err(rl_err)?;
+                    metrics["nonlinear_iterations"] = serde_json::json!(nl.iterations);
+                    metrics["nonlinear_energy"] = serde_json::json!(nl.energy);
+                    metrics["nonlinear_converged"] = serde_json::json!(nl.converged);
+                    nl.h
+                }
             };
-            let (nl, m) = rl::reconstruct_nonlinear(&r, w, h, &no).map_err(rl_err)?;
-            let hmax = nl.h.iter().fold(0.0f64, |a, &b| a.max(b.abs())).max(1e-12);
-            metrics["nonlinear_iterations"] = serde_json::json!(nl.iterations);
-            metrics["nonlinear_energy"] = serde_json::json!(nl.energy);
-            metrics["nonlinear_converged"] = serde_json::json!(nl.converged);
+            let hmax = nl_h.iter().fold(0.0f64, |a, &b| a.max(b.abs())).max(1e-12);
             metrics["mean_abs_diff_to_qp_over_max_h"] = serde_json::json!(
-                nl.h.iter()
+                nl_h.iter()
                     .zip(&r.h)
                     .map(|(a, b)| (a - b).abs())
                     .sum::<f64>()
-                    / nl.h.len().max(1) as f64
+                    / nl_h.len().max(1) as f64
                     / hmax
             );
-            m
+            rl::seamless::seamless_mesh(&r.mesh, &r.constraints, &nl_h, &r.merges, w, h)
         }
         ReliefMethod::InkAndRay => rl::reconstruct_baseline(&r, w, h, p.band).map_err(rl_err)?,
         ReliefMethod::Qp => r.relief.clone(),

@@ -103,6 +103,10 @@ params! {
     pub struct MetricsParams {
         /// A part counts as circular (and gets a profile error) when its outline stays within this fraction of the radius from the least-squares circle.
         circle_tolerance: f64 = 0.05, min = 0.0, max = 1.0;
+        /// Pits near B: width (px) of the band inside each top part's outline along the subset B where depressions are counted.
+        pit_band: f64 = 10.0, min = 0.0, max = 1e4;
+        /// Pits near B: least depth (px) of a depression (priority flood) that counts as a pit.
+        pit_depth: f64 = 0.5, min = 0.0, max = 1e4;
     }
 }
 
@@ -111,9 +115,11 @@ node! {
     /// solution's heights), profile error of the inflation on circular parts with a
     /// uniform α against the analytic disk solution, seam sharpness (largest and
     /// mean normal discontinuity across merge lines, also without the merge lines'
-    /// ends on the silhouette), the solver's figures, and with `reference` the mean
-    /// |h − h_ref| as a fraction of max |h|.
-    pub mod metrics = "relief.metrics", cites CITE;
+    /// ends on the silhouette), pits near the subset B (depressions deeper than
+    /// pit_depth by priority flood, Fig. 4/5/9), the largest |z| of the base plane
+    /// (the back-most parts' Dirichlet outlines), the solver's figures, and with
+    /// `reference` the mean |h − h_ref| as a fraction of max |h|.
+    pub mod metrics = "relief.metrics", cites CITE, version(2);
     params (MetricsParams)
     inputs {
         /// The relief mesh.
@@ -184,6 +190,21 @@ fn metrics_run(p: &MetricsParams, inp: metrics::Inputs) -> Result<serde_json::Va
     t.insert("seam_sharpness_interior_mean_deg".into(), json!(int_mean));
     t.insert("seam_sharpness_all_max_deg".into(), json!(all_max));
     t.insert("seam_sharpness_all_mean_deg".into(), json!(all_mean));
+    let pits = rl::pits::pits_near_b(&r.mesh, &m.mesh, &c.cons, p.pit_band, p.pit_depth);
+    t.insert("pits_near_b_count".into(), json!(pits.count));
+    t.insert("pits_near_b_vertices".into(), json!(pits.vertices));
+    t.insert("pits_near_b_deepest_px".into(), json!(pits.deepest));
+    t.insert(
+        "pits_near_b_band_vertices".into(),
+        json!(pits.band_vertices),
+    );
+    let base = rl::seamless::base_plane_vertices(&m.mesh, &c.cons);
+    let base_dev = base
+        .iter()
+        .filter(|&&i| i < r.mesh.positions.len())
+        .map(|&i| r.mesh.positions[i][2].abs())
+        .fold(0.0, f64::max);
+    t.insert("base_plane_max_abs_z".into(), json!(base_dev));
     let profiles = profile_errors(m, c, inf, p.circle_tolerance);
     let worst = profiles
         .values()

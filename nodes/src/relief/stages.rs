@@ -60,11 +60,13 @@ node! {
     /// (h_front ≥ h_back + margin), and the Robin α of every outline vertex (α in
     /// the annotation's alpha_merge range, default [0, 0.2], on the top part's
     /// outline along a merge line, the part's alpha, default 1, elsewhere).
-    pub mod constraints = "relief.constraints", cites CITE;
+    pub mod constraints = "relief.constraints", cites CITE, version(2);
     params {
-        /// Depth margin of the inequalities C≤/C≥ (h_front ≥ h_back + margin), px.
-        margin: f64 = 0.5, min = 0.0, max = 1e4;
-        /// Arclength (px) of the smooth α ramps at the ends of each merge line.
+        /// Depth margin of the inequalities C≤/C≥ (h_front ≥ h_back + margin), px; 0 is the paper's plain inequalities (Eq. 13).
+        margin: f64 = 0.0, min = 0.0, max = 1e4;
+        /// "linear": the paper's rule (α from alpha_merge.0 at a merge line's middle to alpha_merge.1 at its ends, then linearly to the part's alpha at the bottom part's border); "smoothstep": smooth ramps over `alpha_ramp` px at the merge lines' ends.
+        alpha_rule: AlphaRuleChoice = AlphaRuleChoice::Linear;
+        /// Arclength (px) of the smoothstep α ramps at the ends of each merge line (alpha_rule "smoothstep").
         alpha_ramp: f64 = 12.0, min = 0.0, max = 1e4;
     }
     inputs { /// Part meshes.
@@ -73,9 +75,23 @@ node! {
         constraints: Cons, }
     run(_ctx, p, inp) {
         let m = inp.mesh;
-        let cons = rl::constraints::build_constraints(&m.mesh, &m.annotation, p.margin, p.alpha_ramp)
+        let rule = match p.alpha_rule {
+            AlphaRuleChoice::Linear => rl::constraints::AlphaRule::Linear,
+            AlphaRuleChoice::Smoothstep => rl::constraints::AlphaRule::Smoothstep(p.alpha_ramp),
+        };
+        let cons = rl::constraints::build_constraints(&m.mesh, &m.annotation, p.margin, rule)
             .map_err(rl_err)?;
         Ok(Outputs { constraints: Cons { cons } })
+    }
+}
+
+choice! {
+    /// The Robin α rule along merging outlines.
+    pub enum AlphaRuleChoice {
+        /// The paper's linear interpolation (§4).
+        Linear = "linear",
+        /// Smoothstep ramps at the merge lines' ends.
+        Smoothstep = "smoothstep",
     }
 }
 

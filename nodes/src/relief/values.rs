@@ -20,7 +20,7 @@ use rl::operators::{MassKind, Operators};
 use rl::sparse::Csc;
 
 /// Format version of every encoding in this module.
-pub const FORMAT: u8 = 1;
+pub const FORMAT: u8 = 2;
 
 /// Port type of [`Meshes`].
 pub const MESHES: ValueType = ValueType("ReliefMeshes");
@@ -394,6 +394,9 @@ impl Cons {
         c.merged
             .iter()
             .for_each(|m| w.bytes(&m.iter().map(|&b| b as u8).collect::<Vec<_>>()));
+        c.over_bottom
+            .iter()
+            .for_each(|m| w.bytes(&m.iter().map(|&b| b as u8).collect::<Vec<_>>()));
     }
 }
 
@@ -443,6 +446,14 @@ pub fn decode_cons(r: &mut Reader<'_>) -> Result<Arc<dyn CustomValue>, DecodeErr
         }
         merged.push(m);
     }
+    let mut over_bottom = Vec::with_capacity(np);
+    for a in &alpha {
+        let m: Vec<bool> = r.bytes()?.iter().map(|&b| b != 0).collect();
+        if m.len() != a.len() {
+            return Err(bad("over-bottom flags length"));
+        }
+        over_bottom.push(m);
+    }
     Ok(Arc::new(Cons {
         cons: Constraints {
             offsets,
@@ -454,6 +465,7 @@ pub fn decode_cons(r: &mut Reader<'_>) -> Result<Arc<dyn CustomValue>, DecodeErr
             margin,
             alpha,
             merged,
+            over_bottom,
         },
     }))
 }
