@@ -182,11 +182,11 @@ fn renaming_an_input_node_changes_only_the_sheets_key() {
             &store,
         )
         .unwrap();
-        p.graph
+        p.graph()
             .nodes
             .iter()
-            .enumerate()
-            .map(|(i, n)| (n.id.clone(), p.plan_keys[i]))
+            .zip(p.plan_keys())
+            .map(|(n, k)| (n.id.clone(), *k))
             .collect::<std::collections::BTreeMap<_, _>>()
     };
     let a = keys(GRAPH);

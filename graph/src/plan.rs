@@ -204,15 +204,15 @@ impl Plan {
     }
 
     /// Per input port of node `i`, per connection: `node.port` of the source.
-    pub fn input_names(&self, i: usize) -> Vec<Vec<String>> {
-        let nodes = &self.graph.nodes;
-        nodes[i]
+    pub fn input_names(&self, i: NodeIx) -> Vec<Vec<String>> {
+        self.node(i)
             .inputs
             .iter()
             .map(|port| {
                 port.iter()
-                    .map(|&(s, o)| {
-                        format!("{}.{}", nodes[s].id, nodes[s].op.spec().outputs[o].name)
+                    .map(|src| {
+                        let s = self.node(src.node);
+                        format!("{}.{}", s.id, s.op.spec().outputs[src.port.index()].name)
                     })
                     .collect()
             })

@@ -93,11 +93,13 @@ impl RunReport {
         for &i in &plan.order {
             let spec = g.nodes[i].op.spec();
             for (pi, port) in g.nodes[i].inputs.iter().enumerate() {
-                for &(s, o) in port {
+                for src in port {
                     edges.push(GraphEdge {
-                        from: at[s],
+                        from: at[src.node],
                         to: at[i],
-                        port: g.nodes[s].op.spec().outputs[o].name.to_string(),
+                        port: g.nodes[src.node].op.spec().outputs[src.port.index()]
+                            .name
+                            .to_string(),
                         input: spec.inputs[pi].name.to_string(),
                     });
                 }

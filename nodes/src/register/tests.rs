@@ -44,6 +44,7 @@ fn run_op(
         frames: None,
         limits: Limits::default(),
         base_dir: PathBuf::new(),
+        input_names: vec![],
     };
     op.run(
         &ctx,
