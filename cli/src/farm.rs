@@ -234,6 +234,7 @@ pub fn worker(reg: &Registry, a: WorkerArgs) -> Result<i32> {
                 log: a.log.as_ref().map(|p| p.display().to_string()),
                 host: host.trim().to_string(),
                 ms: 0.0,
+                memo: Default::default(),
             };
             let _ = engine
                 .store

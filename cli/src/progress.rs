@@ -91,7 +91,7 @@ pub fn render(rx: Receiver<Event>, json: bool, quiet: bool) {
                 }
                 eprintln!("error: node `{node}`: {message}");
             }
-            Event::RunDone { .. } => {}
+            Event::RunDone { .. } | Event::Memo { .. } => {}
         }
     }
 }

@@ -4,6 +4,7 @@ use serde::Serialize;
 
 use crate::hash::Hash32;
 use crate::ix::NodeIx;
+use crate::memo::MemoStats;
 use crate::plan::Plan;
 
 /// How a node's outputs were obtained.
@@ -67,6 +68,17 @@ pub enum Event {
         status: Status,
         ms: f64,
         bytes: u64,
+        /// Memo items hit and computed ([`crate::RunCtx::memo`]); absent when none.
+        #[serde(skip_serializing_if = "MemoStats::is_empty")]
+        memo: MemoStats,
+    },
+    /// One [`crate::RunCtx::memo`] call: item `item` of `scope` was served
+    /// from the store (`hit`) or computed.
+    Memo {
+        node: String,
+        scope: String,
+        item: Hash32,
+        hit: bool,
     },
     Error {
         node: String,
@@ -91,6 +103,9 @@ pub struct NodeReport {
     pub exec_key: Option<Hash32>,
     pub outputs: Vec<Hash32>,
     pub error: Option<String>,
+    /// Memo items hit and computed; absent when the node memoized nothing.
+    #[serde(skip_serializing_if = "MemoStats::is_empty")]
+    pub memo: MemoStats,
 }
 
 impl NodeReport {
@@ -109,6 +124,7 @@ impl NodeReport {
             exec_key: None,
             outputs: vec![],
             error: None,
+            memo: MemoStats::default(),
         }
     }
 
@@ -118,6 +134,12 @@ impl NodeReport {
         self.outputs = outputs;
         self.ms = ms;
         self.bytes = bytes;
+        self
+    }
+
+    /// The memo items the node's run hit and computed.
+    pub fn memo(mut self, memo: MemoStats) -> Self {
+        self.memo = memo;
         self
     }
 
@@ -136,6 +158,7 @@ impl NodeReport {
             status: self.status,
             ms: self.ms,
             bytes: self.bytes,
+            memo: self.memo,
         }
     }
 }

@@ -22,6 +22,7 @@ pub mod exec;
 pub mod export;
 pub mod hash;
 pub mod ix;
+pub mod memo;
 pub mod node;
 pub mod params;
 pub mod plan;
@@ -38,6 +39,7 @@ pub use events::{Event, NodeReport, Status};
 pub use exec::{Engine, RunOptions, RunOutcome};
 pub use hash::{ContentId, Hash32};
 pub use ix::{FrameRange, NodeIx, PortIx, PortRef};
+pub use memo::{memo_key, Memo, MemoStats};
 pub use node::{
     Inputs, ItemFrames, ItemQuery, Limits, NodeError, Op, OpSpec, PortSpec, Purity, RunCtx, SeqInfo,
 };

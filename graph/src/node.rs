@@ -9,6 +9,7 @@ use serde::Serialize;
 use thiserror::Error;
 
 use crate::ix::FrameRange;
+use crate::memo::Memo;
 use crate::params::{MissingParam, NodeParams, ParamMap, ParamSpec, Params};
 use crate::store::{Blobs, StoreError};
 use crate::value::{FrameSeq, Image, Mesh, Value, ValueType};
@@ -296,6 +297,8 @@ pub struct RunCtx<'a> {
     /// Per input port, per connection: `node.port` of the source, for ops
     /// with `names_inputs` (empty otherwise).
     pub input_names: Vec<Vec<String>>,
+    /// Content-keyed sub-results of this run; use [`RunCtx::memo`].
+    pub memos: Memo,
 }
 
 impl RunCtx<'_> {
@@ -306,6 +309,26 @@ impl RunCtx<'_> {
 
     pub fn cancelled(&self) -> bool {
         self.cancel.load(Ordering::Relaxed)
+    }
+
+    /// Content-keyed sub-result cache for work items inside one node run (e.g.
+    /// one registration per drawn exemplar frame). `scope` names the item
+    /// kind, `key` is the caller's canonical bytes of everything the item
+    /// depends on (the engine adds the op name and version). Returns the
+    /// stored result, or runs `f` and stores its result atomically. Each call
+    /// is reported as a run event ([`crate::Event::Memo`]: hit or computed,
+    /// scope, item key) and counted in the node's report.
+    ///
+    /// Results are stored as JSON (exact for every finite float); a result
+    /// that does not read back (NaN, infinities) is returned but not stored.
+    /// Safe to call from many threads at once (e.g. inside `par_iter`).
+    pub fn memo<T: serde::Serialize + serde::de::DeserializeOwned>(
+        &self,
+        scope: &str,
+        key: &[u8],
+        f: impl FnOnce() -> Result<T, NodeError>,
+    ) -> Result<T, NodeError> {
+        self.memos.run(scope, key, f)
     }
 
     /// `Err(Cancelled)` once Ctrl-C was pressed; call between work items.

@@ -10,6 +10,7 @@ use std::time::{Duration, Instant};
 use inkgraph_graph::events::{Event, NodeReport, Status, Summary};
 use inkgraph_graph::exec::{Engine, RunOptions, RunOutcome};
 use inkgraph_graph::ix::{NodeIx, PortIx, PortRef};
+use inkgraph_graph::memo::MemoStats;
 use inkgraph_graph::plan::Plan;
 use inkgraph_graph::store::RecordKind;
 
@@ -477,7 +478,7 @@ impl<'a> SlurmRun<'a> {
         } else {
             (Status::NotRun, None)
         };
-        let mut rep = NodeReport::new(self.plan, s.node, status);
+        let mut rep = NodeReport::new(self.plan, s.node, status).memo(self.stage_memo(s));
         if let Some(r) = rec {
             let bytes = r.sizes.iter().sum();
             rep = rep.outputs(r.exec_key, r.outputs, r.ms, bytes);
@@ -486,6 +487,18 @@ impl<'a> SlurmRun<'a> {
             rep = rep.error(e);
         }
         rep
+    }
+
+    /// The memo items stage `s`'s items of this run hit and computed, from
+    /// their records.
+    fn stage_memo(&self, s: &Stage) -> MemoStats {
+        let mut m = MemoStats::default();
+        for &k in &s.pending {
+            if let Some(r) = self.engine.store.get_item(&s.item_key(k as usize)) {
+                m += r.memo;
+            }
+        }
+        m
     }
 
     /// Emit `message` as stage `s`'s error, and return it.

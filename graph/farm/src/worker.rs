@@ -12,6 +12,7 @@ use std::time::Instant;
 use inkgraph_graph::exec::{Engine, RunOptions, Slot, Slots};
 use inkgraph_graph::hash::{ContentId, Hash32};
 use inkgraph_graph::ix::{FrameRange, NodeIx, PortRef};
+use inkgraph_graph::memo::MemoStats;
 use inkgraph_graph::node::{Inputs, NodeError, Purity, SeqInfo};
 use inkgraph_graph::plan::Plan;
 use inkgraph_graph::store::{item_key, Blobs, ItemRecord, Record, RecordKind, ShapeRec};
@@ -164,14 +165,16 @@ pub fn run_item(engine: &Engine, plan: &Plan, job: &ItemJob) -> Result<ItemRecor
         log: job.log.map(|p| p.display().to_string()),
         host,
         ms,
+        memo: MemoStats::default(),
     };
     let key = item_key(&st.plan_key, job.item as u64);
     match res {
-        Ok((shape, len, blocks)) => {
+        Ok((shape, len, blocks, memo)) => {
             rec.ok = true;
             rec.shape = shape;
             rec.len = len;
             rec.blocks = blocks;
+            rec.memo = memo;
             engine
                 .store
                 .put_item(&key, &rec)
@@ -193,7 +196,9 @@ pub fn run_item(engine: &Engine, plan: &Plan, job: &ItemJob) -> Result<ItemRecor
     }
 }
 
-type ItemOut = (Option<ShapeRec>, u64, Vec<ContentId>);
+/// An item's output: its shape, length and blocks (item-parallel items), and
+/// the memo items it hit and computed.
+type ItemOut = (Option<ShapeRec>, u64, Vec<ContentId>, MemoStats);
 
 fn compute(engine: &Engine, plan: &Plan, i: NodeIx, job: &ItemJob) -> Result<ItemOut, NodeError> {
     let st = job.stage;
@@ -249,7 +254,7 @@ fn compute_whole(
             .store
             .put_record(RecordKind::Plan, &plan.plan_key(i), &rec)?;
     }
-    Ok((None, 0, vec![]))
+    Ok((None, 0, vec![], d.memo))
 }
 
 /// One chunk of an item-parallel node, written as that chunk's blocks.
@@ -301,7 +306,12 @@ fn compute_chunk(
             "frames {from}..{to} do not fill exactly one chunk"
         )));
     }
-    Ok((Some(out.shape.into()), seq.len as u64, part.blocks))
+    Ok((
+        Some(out.shape.into()),
+        seq.len as u64,
+        part.blocks,
+        ctx.memos.stats(),
+    ))
 }
 
 /// The inputs of one chunk: whole values from the store, or (aligned

@@ -158,12 +158,9 @@ impl<'a> RunState<'a> {
     pub fn finish(&mut self, schedule: &Schedule, i: NodeIx, r: NodeResult) -> Vec<NodeIx> {
         let rep = match r.0 {
             Ok(d) => {
-                let rep = NodeReport::new(self.plan, i, d.status).outputs(
-                    d.exec_key,
-                    d.ids.clone(),
-                    d.ms,
-                    d.bytes,
-                );
+                let rep = NodeReport::new(self.plan, i, d.status)
+                    .outputs(d.exec_key, d.ids.clone(), d.ms, d.bytes)
+                    .memo(d.memo);
                 self.slots.set(i, d.into_slot());
                 rep
             }

@@ -4,6 +4,8 @@
 //! each node's data-parallel work — with early cutoff on exec keys.
 
 mod executor;
+#[cfg(test)]
+mod memo_tests;
 mod node;
 #[cfg(test)]
 mod tests;

@@ -9,6 +9,7 @@ use std::time::Instant;
 use crate::events::{Event, Status};
 use crate::hash::{ContentId, Hash32};
 use crate::ix::{NodeIx, PortIx, PortRef};
+use crate::memo::{Memo, MemoStats};
 use crate::node::{Inputs, NodeError, OpSpec, Purity, RunCtx};
 use crate::plan::Plan;
 use crate::store::{Blobs, Record, RecordKind, StoreError};
@@ -85,6 +86,8 @@ pub struct Done {
     pub exec_key: Hash32,
     pub ms: f64,
     pub bytes: u64,
+    /// Memo items the run hit and computed (none when cut off).
+    pub memo: MemoStats,
 }
 
 impl Done {
@@ -126,7 +129,7 @@ impl Engine {
             return Err(NodeError::Cancelled);
         }
         let t0 = Instant::now();
-        let outs = self.run_op(plan, i, values, opts)?;
+        let (outs, memo) = self.run_op(plan, i, values, opts, verify.is_some())?;
         let ms = t0.elapsed().as_secs_f64() * 1e3;
         let rec = self.store_outputs(spec.name, exec_key, &outs, ms)?;
         if let Some(r) = verify {
@@ -142,6 +145,7 @@ impl Engine {
             values: outs,
             exec_key,
             ms,
+            memo,
         })
     }
 
@@ -187,17 +191,20 @@ impl Engine {
             ids: r.outputs,
             exec_key,
             ms: 0.0,
+            memo: MemoStats::default(),
         }))
     }
 
-    /// Run node `i`'s op on `values`, with progress events throttled to 50 ms.
+    /// Run node `i`'s op on `values`, with progress events throttled to 50 ms;
+    /// its outputs and memo counts. `verifying` recomputes every memo item.
     fn run_op(
         &self,
         plan: &Plan,
         i: NodeIx,
         values: Vec<Vec<Value>>,
         opts: &RunOptions,
-    ) -> Result<Vec<Value>, NodeError> {
+        verifying: bool,
+    ) -> Result<(Vec<Value>, MemoStats), NodeError> {
         let node = plan.node(i);
         let spec = node.op.spec();
         let last = Mutex::new(Instant::now());
@@ -214,16 +221,21 @@ impl Engine {
                 }
             }
         };
-        let ctx = self.ctx(plan, i, opts, &progress);
+        let mut ctx = self.ctx(plan, i, opts, &progress);
+        if verifying {
+            ctx.memos.set_refresh(true);
+        }
         let inputs = Inputs {
             ports: &spec.inputs,
             values,
         };
-        node.op.run(&ctx, &node.params, &inputs)
+        let outs = node.op.run(&ctx, &node.params, &inputs)?;
+        Ok((outs, ctx.memos.stats()))
     }
 
     /// The context node `i` runs in: its ids, the store, cancel flag,
-    /// progress, frame range (if the op uses it), limits and base folder.
+    /// progress, frame range (if the op uses it), limits, base folder, and its
+    /// memo (in the store, reported on the run's events; `--force` recomputes).
     pub fn ctx<'a>(
         &self,
         plan: &'a Plan,
@@ -247,7 +259,21 @@ impl Engine {
             } else {
                 vec![]
             },
+            memos: self.memo(plan, i, opts),
         }
+    }
+
+    /// Node `i`'s memo in this engine's store.
+    fn memo(&self, plan: &Plan, i: NodeIx, opts: &RunOptions) -> Memo {
+        let node = plan.node(i);
+        let mut m = Memo::new(
+            self.store.clone(),
+            node.op.spec(),
+            &node.id,
+            opts.events.clone(),
+        );
+        m.set_refresh(opts.force.contains(&i));
+        m
     }
 
     /// Store output values as blobs (kept in the memory tier too); the

@@ -14,10 +14,12 @@ use super::{Blobs, MemTier, Record, StoreError};
 use crate::hash::{ContentId, Hash32};
 
 /// Which record table.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum RecordKind {
     Plan,
     Action,
+    /// A memo item of a node run ([`crate::RunCtx::memo`]): its result blob.
+    Memo,
 }
 
 impl RecordKind {
@@ -25,6 +27,7 @@ impl RecordKind {
         match self {
             RecordKind::Plan => "plans",
             RecordKind::Action => "actions",
+            RecordKind::Memo => "memo",
         }
     }
 }
@@ -43,7 +46,7 @@ pub struct Store {
 #[derive(Default)]
 struct MemOnly {
     blobs: super::MemBlobs,
-    records: std::sync::Mutex<std::collections::HashMap<(bool, Hash32), Record>>,
+    records: std::sync::Mutex<std::collections::HashMap<(RecordKind, Hash32), Record>>,
 }
 
 /// Sizes and counts, for `inkgraph cache stats`.
@@ -56,6 +59,8 @@ pub struct StoreStats {
     pub action_records: u64,
     /// Farm work-item records (`items/`).
     pub item_records: u64,
+    /// Memo item records (`memo/`).
+    pub memo_records: u64,
     pub tmp_files: u64,
 }
 
@@ -77,12 +82,15 @@ pub struct VerifyReport {
     pub corrupt: Vec<String>,
 }
 
+/// Every record table (GC and verification walk them all).
+const RECORD_DIRS: [&str; 4] = ["plans", "actions", "items", "memo"];
+
 const TMP_GRACE: Duration = Duration::from_secs(3600);
 
 impl Store {
     /// Open (creating) a store. Fails clearly when the directory is unwritable.
     pub fn open(root: &Path, mem_budget: usize) -> Result<Store, StoreError> {
-        for d in ["objects", "plans", "actions", "files", "tmp"] {
+        for d in ["objects", "plans", "actions", "memo", "files", "tmp"] {
             let p = root.join(d);
             fs::create_dir_all(&p).map_err(|e| StoreError::io(&p, e))?;
         }
@@ -143,7 +151,7 @@ impl Store {
         ))
     }
 
-    pub(super) fn entry_path(&self, dir: &str, id: &Hash32) -> PathBuf {
+    pub(crate) fn entry_path(&self, dir: &str, id: &Hash32) -> PathBuf {
         let h = id.hex();
         self.root.join(dir).join(&h[..2]).join(&h[2..])
     }
@@ -181,12 +189,7 @@ impl Store {
 
     pub fn get_record(&self, kind: RecordKind, key: &Hash32) -> Option<Record> {
         if let Some(m) = &self.memory {
-            return m
-                .records
-                .lock()
-                .unwrap()
-                .get(&(kind == RecordKind::Plan, *key))
-                .cloned();
+            return m.records.lock().unwrap().get(&(kind, *key)).cloned();
         }
         let p = self.entry_path(kind.dir(), key);
         let b = fs::read(&p).ok()?;
@@ -207,10 +210,7 @@ impl Store {
 
     pub fn put_record(&self, kind: RecordKind, key: &Hash32, r: &Record) -> Result<(), StoreError> {
         if let Some(m) = &self.memory {
-            m.records
-                .lock()
-                .unwrap()
-                .insert((kind == RecordKind::Plan, *key), r.clone());
+            m.records.lock().unwrap().insert((kind, *key), r.clone());
             return Ok(());
         }
         self.write_atomic(&self.entry_path(kind.dir(), key), &r.to_bytes())
@@ -290,6 +290,7 @@ impl Store {
             plan_records: self.walk("plans").len() as u64,
             action_records: self.walk("actions").len() as u64,
             item_records: self.walk("items").len() as u64,
+            memo_records: self.walk("memo").len() as u64,
             tmp_files: fs::read_dir(self.root.join("tmp"))
                 .map(|r| r.count() as u64)
                 .unwrap_or(0),
@@ -301,7 +302,7 @@ impl Store {
     /// older than `grace` (blobs of a run still in progress are younger).
     pub fn gc(&self, max_bytes: u64, grace: Duration) -> GcReport {
         let now = SystemTime::now();
-        let mut recs: Vec<(PathBuf, SystemTime, Option<Record>)> = ["plans", "actions", "items"]
+        let mut recs: Vec<(PathBuf, SystemTime, Option<Record>)> = RECORD_DIRS
             .iter()
             .flat_map(|d| self.walk(d).into_iter().map(move |e| (*d, e)))
             .map(|(d, (p, m))| {
@@ -386,7 +387,7 @@ impl Store {
                 rep.corrupt.push(p.display().to_string());
             }
         }
-        for d in ["plans", "actions", "items"] {
+        for d in RECORD_DIRS {
             for (p, _) in self.walk(d) {
                 rep.records_checked += 1;
                 if fs::read(&p)

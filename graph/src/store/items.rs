@@ -83,6 +83,9 @@ pub struct ItemRecord {
     pub log: Option<String>,
     pub host: String,
     pub ms: f64,
+    /// Memo items the work item hit and computed ([`crate::RunCtx::memo`]).
+    #[serde(default)]
+    pub memo: crate::memo::MemoStats,
 }
 
 impl ItemRecord {
@@ -208,6 +211,10 @@ mod tests {
             log: Some("logs/x/item-3.log".into()),
             host: "h".into(),
             ms: 1.5,
+            memo: crate::memo::MemoStats {
+                hit: 2,
+                computed: 1,
+            },
         }
     }
 

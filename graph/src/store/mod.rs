@@ -8,6 +8,7 @@
 //! actions/ab/cdef…   exec-key record  (which outputs an exec key produced)
 //! files/ab/cdef…     stat cache of external file hashes (size, mtime → hash)
 //! items/ab/cdef…     farm work-item records (result or error + log path)
+//! memo/ab/cdef…      memo item records (which blob holds an item's result)
 //! logs/…             farm work-item logs; farm/… job scripts and manifests
 //! tmp/               files being written
 //! ```

@@ -45,6 +45,7 @@ fn run_op(
         limits: Limits::default(),
         base_dir: PathBuf::new(),
         input_names: vec![],
+        memos: inkgraph_graph::Memo::off("n"),
     };
     op.run(
         &ctx,
