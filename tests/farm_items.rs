@@ -16,7 +16,7 @@ use inkgraph_graph::doc::DocLimits;
 use inkgraph_graph::plan::{Plan, PlanCtx};
 use inkgraph_graph::session;
 use inkgraph_graph::store::Store;
-use inkgraph_graph::{Engine, RunOptions};
+use inkgraph_graph::{chain, Engine, RunOptions};
 
 use slurm_util::{write_frames, GRAPH};
 
@@ -75,7 +75,7 @@ fn run_all(
                 faults,
             };
             if let Err(e) = run_item(engine, plan, &job) {
-                f.push((k as usize, e));
+                f.push((k as usize, chain(&e)));
             }
         }
         failed.push(f);

@@ -54,7 +54,7 @@ fn load_plan(reg: &Registry, path: &Path, store: &Store) -> Result<Plan> {
         PlanCtx::default(),
         store,
     )
-    .map_err(|e| anyhow::anyhow!("{e}"))
+    .map_err(anyhow::Error::new)
 }
 
 pub fn bench(reg: &Registry, a: BenchArgs) -> Result<i32> {

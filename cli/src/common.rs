@@ -101,5 +101,5 @@ pub fn plan(v: &Variant, g: &GraphArgs, engine: &Engine) -> Result<Plan> {
         },
         &engine.store,
     )
-    .map_err(|e| anyhow::anyhow!("{e}"))
+    .map_err(anyhow::Error::new)
 }

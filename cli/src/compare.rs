@@ -172,7 +172,7 @@ pub fn compare(reg: &Registry, a: CompareArgs) -> Result<i32> {
                     .collect();
                 let sheet = captioned_grid(&cells, fa.len(), 4, 1);
                 let sp = out.join(format!("{name}.png"));
-                write_png(&sheet, &sp).map_err(|e| anyhow::anyhow!("{}: {e}", sp.display()))?;
+                write_png(&sheet, &sp).with_context(|| sp.display().to_string())?;
                 let fmt = |v: Option<f64>, p: usize| {
                     v.map_or("identical".to_string(), |x| format!("{x:.p$}"))
                 };

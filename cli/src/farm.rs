@@ -11,7 +11,7 @@ use inkgraph_graph::dispatch::{Dispatcher, LocalDispatcher};
 use inkgraph_graph::plan::{Plan, PlanCtx};
 use inkgraph_graph::session::Variant;
 use inkgraph_graph::store::{item_key, ItemRecord};
-use inkgraph_graph::{Engine, FrameRange, Registry};
+use inkgraph_graph::{chain, Engine, FrameRange, Registry};
 
 use crate::common;
 use crate::GraphArgs;
@@ -63,7 +63,7 @@ impl FarmArgs {
     /// The Slurm config: the file, then the flags on top.
     pub fn slurm_config(&self) -> Result<SlurmConfig> {
         let mut c = match &self.slurm_config {
-            Some(p) => SlurmConfig::load(p).map_err(anyhow::Error::msg)?,
+            Some(p) => SlurmConfig::load(p)?,
             None => SlurmConfig::default(),
         };
         if let Some(p) = &self.partition {
@@ -88,8 +88,7 @@ impl FarmArgs {
         if let Some(ms) = self.poll_ms {
             c.poll_ms = ms;
         }
-        c.check()
-            .map_err(|e| anyhow::anyhow!("slurm settings: {e}"))?;
+        c.check().context("slurm settings")?;
         Ok(c)
     }
 
@@ -151,7 +150,7 @@ pub struct WorkerArgs {
 }
 
 pub fn worker(reg: &Registry, a: WorkerArgs) -> Result<i32> {
-    let m = Manifest::read(&a.manifest).map_err(anyhow::Error::msg)?;
+    let m = Manifest::read(&a.manifest)?;
     let Some(stage) = m.stages.iter().find(|s| s.node == a.stage) else {
         bail!("{}: no stage `{}`", a.manifest.display(), a.stage);
     };
@@ -206,7 +205,7 @@ pub fn worker(reg: &Registry, a: WorkerArgs) -> Result<i32> {
             },
             &engine.store,
         )
-        .map_err(|e| anyhow::anyhow!("{e}"))
+        .map_err(anyhow::Error::new)
     })();
     let job = ItemJob {
         manifest: &m,
@@ -217,7 +216,7 @@ pub fn worker(reg: &Registry, a: WorkerArgs) -> Result<i32> {
         faults: &NoFaults,
     };
     let res = match plan {
-        Ok(plan) => run_item(&engine, &plan, &job),
+        Ok(plan) => run_item(&engine, &plan, &job).map_err(|e| chain(&e)),
         Err(e) => {
             let msg = format!("node `{}`, item {item}: {e:#}", stage.node);
             let rec = ItemRecord {
@@ -244,7 +243,14 @@ pub fn worker(reg: &Registry, a: WorkerArgs) -> Result<i32> {
     };
     match res {
         Ok(r) => {
-            eprintln!("done in {:.1} ms: {} block(s)", r.ms, r.blocks.len());
+            eprint!("done in {:.1} ms: {} block(s)", r.ms, r.blocks.len());
+            if !r.memo.is_empty() {
+                eprint!(
+                    "; memo items: {} hit, {} computed",
+                    r.memo.hit, r.memo.computed
+                );
+            }
+            eprintln!();
             Ok(0)
         }
         Err(e) => {

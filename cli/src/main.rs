@@ -8,6 +8,8 @@ mod farm;
 mod inspect;
 mod progress;
 mod run;
+#[cfg(test)]
+mod tests;
 
 use std::path::PathBuf;
 
@@ -133,6 +135,11 @@ enum GraphCmd {
     },
 }
 
+/// An error with its causes, each once (many errors display their source already).
+fn error_text(e: &anyhow::Error) -> String {
+    inkgraph_graph::chain(e.as_ref())
+}
+
 fn main() {
     // Die quietly on a closed pipe (`inkgraph nodes list | head`), like other Unix tools.
     #[cfg(unix)]
@@ -163,7 +170,7 @@ fn main() {
     std::process::exit(match code {
         Ok(c) => c,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", error_text(&e));
             1
         }
     });

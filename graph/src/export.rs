@@ -7,24 +7,67 @@ use image::{ImageBuffer, Luma, LumaA, Rgb, Rgba};
 use thiserror::Error;
 
 use crate::registry::Registry;
+use crate::store::StoreError;
 use crate::value::{Image, Pixels, Value};
 
 /// Export failures, naming the output and path.
 #[derive(Debug, Error)]
 pub enum ExportError {
-    #[error("output `{name}`: cannot write {path}: {message}")]
+    #[error("output `{name}`: cannot write {path}: {source}")]
     Io {
         name: String,
         path: String,
-        message: String,
+        source: WriteError,
     },
-    #[error("output `{name}`: {message}")]
-    Unsafe { name: String, message: String },
+    #[error("output `{name}`: {source}")]
+    Unsafe { name: String, source: UnsafeOutput },
+}
+
+/// Why one value could not be written into its folder.
+#[derive(Debug, Error)]
+pub enum WriteError {
+    #[error(transparent)]
+    Io(#[from] std::io::Error),
+    #[error(transparent)]
+    Png(#[from] PngError),
+    /// A frame of a sequence could not be read back from the store.
+    #[error(transparent)]
+    Frame(#[from] StoreError),
+}
+
+/// Why an output's destination is refused.
+#[derive(Debug, Error)]
+pub enum UnsafeOutput {
+    #[error("not a plain folder name: output names {0}")]
+    Name(&'static str),
+    #[error(transparent)]
+    Outside(#[from] OutsideError),
+}
+
+/// Why a destination is not known to stay inside `--out`.
+#[derive(Debug, Error)]
+pub enum OutsideError {
+    #[error("{path}: {source}")]
+    Canonicalize {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("{dest} is a symlink leading outside --out ({target}); pass --allow-outside-out to permit it")]
+    Symlink { dest: String, target: String },
+}
+
+/// Why an image could not be written as PNG.
+#[derive(Debug, Error)]
+pub enum PngError {
+    #[error(transparent)]
+    Image(#[from] image::ImageError),
+    #[error("image buffer has the wrong size")]
+    BufferSize,
 }
 
 /// Write an image as PNG: u16 stays 16-bit, u8 and f32 become 8-bit.
 /// Images with more than 4 channels write their first 4.
-pub fn write_png(img: &Image, path: &Path) -> Result<(), String> {
+pub fn write_png(img: &Image, path: &Path) -> Result<(), PngError> {
     let (w, h) = (img.width, img.height);
     let c = img.channels as usize;
     let res = match (&img.data, c) {
@@ -54,9 +97,8 @@ pub fn write_png(img: &Image, path: &Path) -> Result<(), String> {
         }
     };
     match res {
-        Some(Ok(())) => Ok(()),
-        Some(Err(e)) => Err(e.to_string()),
-        None => Err("image buffer has the wrong size".into()),
+        Some(r) => Ok(r?),
+        None => Err(PngError::BufferSize),
     }
 }
 
@@ -69,33 +111,30 @@ pub fn export(
     name: &str,
     allow_outside: bool,
 ) -> Result<Vec<PathBuf>, ExportError> {
-    let io = |p: &Path, e: String| ExportError::Io {
+    let io = |p: &Path, e: WriteError| ExportError::Io {
         name: name.to_string(),
         path: p.display().to_string(),
-        message: e,
+        source: e,
     };
     // Validation already refuses such names in documents; this also covers
     // names made at run time (e.g. `--target` outputs named after node ids).
     if !crate::validate::safe_output_name(name) {
         return Err(ExportError::Unsafe {
             name: name.to_string(),
-            message: format!(
-                "not a plain folder name: output names {}",
-                crate::doc::names::GRAMMAR
-            ),
+            source: UnsafeOutput::Name(crate::doc::names::GRAMMAR),
         });
     }
-    fs::create_dir_all(out).map_err(|e| io(out, e.to_string()))?;
+    fs::create_dir_all(out).map_err(|e| io(out, e.into()))?;
     let dest = out.join(name);
     if !allow_outside {
-        check_inside(out, &dest).map_err(|m| ExportError::Unsafe {
+        check_inside(out, &dest).map_err(|e| ExportError::Unsafe {
             name: name.to_string(),
-            message: m,
+            source: e.into(),
         })?;
     }
     let tmp = out.join(format!(".{name}.tmp-{}", std::process::id()));
     let _ = fs::remove_dir_all(&tmp);
-    fs::create_dir_all(&tmp).map_err(|e| io(&tmp, e.to_string()))?;
+    fs::create_dir_all(&tmp).map_err(|e| io(&tmp, e.into()))?;
     let mut files = Vec::new();
     let r = write_value(reg, value, &tmp, name, &mut files);
     if let Err(e) = r {
@@ -104,10 +143,10 @@ pub fn export(
     }
     if dest.symlink_metadata().is_ok() {
         let old = out.join(format!(".{name}.old-{}", std::process::id()));
-        fs::rename(&dest, &old).map_err(|e| io(&dest, e.to_string()))?;
+        fs::rename(&dest, &old).map_err(|e| io(&dest, e.into()))?;
         let _ = fs::remove_dir_all(&old).or_else(|_| fs::remove_file(&old));
     }
-    fs::rename(&tmp, &dest).map_err(|e| io(&dest, e.to_string()))?;
+    fs::rename(&tmp, &dest).map_err(|e| io(&dest, e.into()))?;
     Ok(files
         .into_iter()
         .map(|f| dest.join(f.strip_prefix(&tmp).unwrap_or(&f)))
@@ -115,13 +154,19 @@ pub fn export(
 }
 
 /// `dest` must stay inside `out` even through symlinks.
-pub fn check_inside(out: &Path, dest: &Path) -> Result<(), String> {
-    let base = fs::canonicalize(out).map_err(|e| format!("{}: {e}", out.display()))?;
+pub fn check_inside(out: &Path, dest: &Path) -> Result<(), OutsideError> {
+    let base = fs::canonicalize(out).map_err(|source| OutsideError::Canonicalize {
+        path: out.display().to_string(),
+        source,
+    })?;
     if let Ok(meta) = dest.symlink_metadata() {
         if meta.file_type().is_symlink() {
             let target = fs::canonicalize(dest).unwrap_or_else(|_| dest.to_path_buf());
             if !target.starts_with(&base) {
-                return Err(format!("{} is a symlink leading outside --out ({}); pass --allow-outside-out to permit it", dest.display(), target.display()));
+                return Err(OutsideError::Symlink {
+                    dest: dest.display().to_string(),
+                    target: target.display().to_string(),
+                });
             }
         }
     }
@@ -134,7 +179,7 @@ fn write_value(
     dir: &Path,
     name: &str,
     files: &mut Vec<PathBuf>,
-) -> Result<(), String> {
+) -> Result<(), WriteError> {
     match value {
         Value::Image(img) => {
             let p = dir.join(format!("{name}.png"));
@@ -144,7 +189,7 @@ fn write_value(
         Value::Frames(seq) => {
             let mut r = seq.reader();
             for i in 0..seq.len {
-                let f = r.frame(i).map_err(|e| e.to_string())?;
+                let f = r.frame(i)?;
                 let p = dir.join(format!("frame_{i:05}.png"));
                 write_png(&f, &p)?;
                 files.push(p);
@@ -152,7 +197,7 @@ fn write_value(
         }
         Value::Mesh(m) => {
             let p = dir.join(format!("{name}.obj"));
-            fs::write(&p, m.to_obj()).map_err(|e| e.to_string())?;
+            fs::write(&p, m.to_obj())?;
             files.push(p);
             let prev = crate::preview::render_mesh_preview(m, 512);
             let pp = dir.join(format!("{name}_preview.png"));
@@ -164,14 +209,12 @@ fn write_value(
             fs::write(
                 &p,
                 serde_json::to_string_pretty(&serde_json::json!({ "value": x })).unwrap(),
-            )
-            .map_err(|e| e.to_string())?;
+            )?;
             files.push(p);
         }
         Value::Table(t) => {
             let p = dir.join(format!("{name}.json"));
-            fs::write(&p, serde_json::to_string_pretty(&**t).unwrap())
-                .map_err(|e| e.to_string())?;
+            fs::write(&p, serde_json::to_string_pretty(&**t).unwrap())?;
             files.push(p);
         }
         Value::File(f) => {
@@ -185,14 +228,14 @@ fn write_value(
                 "{name}.{}",
                 if ext.is_empty() { "bin" } else { &ext }
             ));
-            fs::write(&p, &f.bytes).map_err(|e| e.to_string())?;
+            fs::write(&p, &f.bytes)?;
             files.push(p);
         }
         Value::Custom(c) => match reg.exporter(c.type_name()) {
-            Some(exp) => files.extend(exp(value, dir, name).map_err(|e| e.to_string())?),
+            Some(exp) => files.extend(exp(value, dir, name)?),
             None => {
                 let p = dir.join(format!("{name}.igv"));
-                fs::write(&p, crate::value::encode(value)).map_err(|e| e.to_string())?;
+                fs::write(&p, crate::value::encode(value))?;
                 files.push(p);
             }
         },

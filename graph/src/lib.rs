@@ -17,6 +17,7 @@
 pub mod declare;
 pub mod dispatch;
 pub mod doc;
+pub mod error;
 pub mod events;
 pub mod exec;
 pub mod export;
@@ -35,6 +36,7 @@ pub mod store;
 pub mod validate;
 pub mod value;
 
+pub use error::{chain, BoxError, ContractError};
 pub use events::{Event, NodeReport, Status};
 pub use exec::{Engine, RunOptions, RunOutcome};
 pub use hash::{ContentId, Hash32};

@@ -18,7 +18,7 @@ use serde::{de::DeserializeOwned, Deserialize, Serialize};
 
 use crate::events::Event;
 use crate::hash::Hash32;
-use crate::node::{NodeError, OpSpec};
+use crate::node::{ContractError, NodeError, OpSpec};
 use crate::store::{Blobs, Record, RecordKind, Store};
 
 /// A node run's memo calls: `computed` counts the distinct items it computed,
@@ -141,8 +141,9 @@ impl Memo {
             return Ok(v);
         }
         let v = f()?;
-        let bytes = serde_json::to_vec(&v).map_err(|e| {
-            NodeError::other(format!("memo `{scope}`: cannot serialize the result: {e}"))
+        let bytes = serde_json::to_vec(&v).map_err(|source| ContractError::MemoSerialize {
+            scope: scope.to_string(),
+            source,
         })?;
         // Return what a hit would return, so a hit and a miss give the same
         // value. A result JSON cannot carry (a NaN or infinite float) is

@@ -5,14 +5,13 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-use serde::Serialize;
-use thiserror::Error;
-
+pub use crate::error::{BoxError, ContractError, NodeError};
 use crate::ix::FrameRange;
 use crate::memo::Memo;
 use crate::params::{MissingParam, NodeParams, ParamMap, ParamSpec, Params};
-use crate::store::{Blobs, StoreError};
+use crate::store::Blobs;
 use crate::value::{FrameSeq, Image, Mesh, Value, ValueType};
+use serde::Serialize;
 
 /// How a node's result depends on its inputs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -177,52 +176,6 @@ impl ItemQuery<'_> {
 pub struct ItemFrames {
     pub shape: crate::value::SeqShape,
     pub frames: Vec<Image>,
-}
-
-/// A node failure. The engine adds the node id.
-#[derive(Debug, Error)]
-pub enum NodeError {
-    #[error("input `{port}`: {message}")]
-    Input { port: String, message: String },
-    #[error("param `{param}`: {message}")]
-    Param { param: String, message: String },
-    #[error("frame {frame}: {message}")]
-    Frame { frame: usize, message: String },
-    #[error("{path}: {message}")]
-    File { path: String, message: String },
-    #[error("cancelled")]
-    Cancelled,
-    #[error(transparent)]
-    Store(#[from] StoreError),
-    /// The params the run got are not the op's (a programming error of the caller).
-    #[error(transparent)]
-    Params(#[from] MissingParam),
-    #[error("{0}")]
-    Other(String),
-}
-
-impl NodeError {
-    pub fn param(param: &str, message: impl std::fmt::Display) -> NodeError {
-        NodeError::Param {
-            param: param.to_string(),
-            message: message.to_string(),
-        }
-    }
-    pub fn input(port: &str, message: impl std::fmt::Display) -> NodeError {
-        NodeError::Input {
-            port: port.to_string(),
-            message: message.to_string(),
-        }
-    }
-    pub fn file(path: &std::path::Path, message: impl std::fmt::Display) -> NodeError {
-        NodeError::File {
-            path: path.display().to_string(),
-            message: message.to_string(),
-        }
-    }
-    pub fn other(m: impl Into<String>) -> NodeError {
-        NodeError::Other(m.into())
-    }
 }
 
 /// Limits on what nodes may generate or decode.
@@ -442,7 +395,7 @@ pub trait Op: Send + Sync + 'static {
         _from: usize,
         _to: usize,
     ) -> Result<ItemFrames, NodeError> {
-        Err(NodeError::other("this op is not item-parallel"))
+        Err(ContractError::NotItemParallel.into())
     }
 }
 
@@ -495,20 +448,20 @@ impl<O: Op> DynOp for OpEntry<O> {
     ) -> Result<Vec<Value>, NodeError> {
         let out = self.op.run(ctx, typed::<O>(params)?, inputs)?;
         if out.len() != self.spec.outputs.len() {
-            return Err(NodeError::other(format!(
-                "op returned {} outputs, its spec declares {}",
-                out.len(),
-                self.spec.outputs.len()
-            )));
+            return Err(ContractError::OutputCount {
+                returned: out.len(),
+                declared: self.spec.outputs.len(),
+            }
+            .into());
         }
         for (v, port) in out.iter().zip(&self.spec.outputs) {
             if !port.ty.accepts(v.value_type()) {
-                return Err(NodeError::other(format!(
-                    "output `{}`: produced {}, declared {}",
-                    port.name,
-                    v.value_type(),
-                    port.ty
-                )));
+                return Err(ContractError::OutputType {
+                    port: port.name,
+                    produced: v.value_type().to_string(),
+                    declared: port.ty.to_string(),
+                }
+                .into());
             }
         }
         Ok(out)
@@ -532,10 +485,12 @@ impl<O: Op> DynOp for OpEntry<O> {
             .op
             .run_frames(ctx, typed::<O>(params)?, inputs, from, to)?;
         if out.frames.len() != to - from {
-            return Err(NodeError::other(format!(
-                "op computed {} frames for frames {from}..{to}",
-                out.frames.len()
-            )));
+            return Err(ContractError::FrameCount {
+                computed: out.frames.len(),
+                from,
+                to,
+            }
+            .into());
         }
         Ok(out)
     }

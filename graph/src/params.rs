@@ -223,6 +223,8 @@ pub enum ParamProblem {
     Rule(ParamRule, String),
 }
 
+impl std::error::Error for ParamProblem {}
+
 impl fmt::Display for ParamProblem {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {

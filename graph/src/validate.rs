@@ -13,7 +13,7 @@ use crate::doc::syntax::{SKind, SValue};
 use crate::doc::{Conn, Diag, Diags, GraphDoc, InputRef, NodeDecl, ParamAssign, Span};
 use crate::ix::{NodeIx, PortIx, PortRef};
 use crate::node::{DynOp, PortSpec};
-use crate::params::{NodeParams, ParamKind, ParamMap, ParamSpec, ParamValue};
+use crate::params::{NodeParams, ParamKind, ParamMap, ParamProblem, ParamSpec, ParamValue};
 use crate::registry::Registry;
 
 /// A node after validation.
@@ -249,8 +249,10 @@ impl<'a> Checker<'a> {
                 }
                 Some(v)
             }
-            Err(msg) => {
-                let mut d = Diag::new(a.value.span, msg).node(&n.id).field(spec.name);
+            Err(e) => {
+                let mut d = Diag::new(a.value.span, e.to_string())
+                    .node(&n.id)
+                    .field(spec.name);
                 let near = a
                     .value
                     .as_str()
@@ -464,9 +466,26 @@ fn join<S: AsRef<str>>(items: impl Iterator<Item = S>) -> String {
         .join(", ")
 }
 
+/// Why a written param value was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ConvertError {
+    #[error("expected {expected}, found {found}")]
+    Kind {
+        expected: &'static str,
+        found: &'static str,
+    },
+    #[error("the path is empty")]
+    EmptyPath,
+    #[error(transparent)]
+    Problem(#[from] ParamProblem),
+}
+
 /// Convert a written value to a param of the spec's kind and check it.
-pub fn convert(spec: &ParamSpec, v: &SValue, base_dir: &Path) -> Result<ParamValue, String> {
-    let wrong = || format!("expected {}, found {}", spec.kind.name(), v.kind_name());
+pub fn convert(spec: &ParamSpec, v: &SValue, base_dir: &Path) -> Result<ParamValue, ConvertError> {
+    let wrong = || ConvertError::Kind {
+        expected: spec.kind.name(),
+        found: v.kind_name(),
+    };
     let num = |v: &SValue| match v.kind {
         SKind::Int(i) => Some(i as f64),
         SKind::Float(f) => Some(f),
@@ -497,7 +516,7 @@ pub fn convert(spec: &ParamSpec, v: &SValue, base_dir: &Path) -> Result<ParamVal
                 };
                 ParamValue::Str(full.display().to_string())
             }
-            SKind::Str(_) => return Err("the path is empty".into()),
+            SKind::Str(_) => return Err(ConvertError::EmptyPath),
             _ => return Err(wrong()),
         },
         ParamKind::FloatList => match &v.kind {
@@ -531,6 +550,6 @@ pub fn convert(spec: &ParamSpec, v: &SValue, base_dir: &Path) -> Result<ParamVal
             _ => return Err(wrong()),
         },
     };
-    spec.check(&pv).map_err(|p| p.to_string())?;
+    spec.check(&pv)?;
     Ok(pv)
 }

@@ -27,7 +27,7 @@ fn from_sy(img: &sy::Image) -> Image {
 }
 
 fn sy_err(e: sy::SynthError) -> NodeError {
-    NodeError::other(e.to_string())
+    NodeError::kernel(e)
 }
 
 choice! {

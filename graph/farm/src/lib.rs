@@ -18,6 +18,7 @@
 
 #![forbid(unsafe_code)]
 
+pub mod error;
 pub mod manifest;
 pub mod plan;
 mod run;
@@ -25,6 +26,7 @@ pub mod shell;
 pub mod slurm;
 pub mod worker;
 
+pub use error::{ConfigError, ItemError, ManifestError, SlurmError, SubmitError};
 pub use manifest::{JobSource, Manifest, ManifestStage};
 pub use plan::{array_spec, FarmPlan, Job, Stage, StageDep};
 pub use slurm::{SlurmConfig, SlurmDispatcher};

@@ -7,6 +7,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use crate::error::{shown, ManifestError};
+
 use inkgraph_graph::hash::Hash32;
 use inkgraph_graph::node::{Limits, SeqInfo};
 
@@ -63,27 +65,33 @@ impl Manifest {
         }
     }
 
-    pub fn read(path: &Path) -> Result<Manifest, String> {
-        let b = std::fs::read(path)
-            .map_err(|e| format!("cannot read the manifest {}: {e}", path.display()))?;
-        let m: Manifest = serde_json::from_slice(&b)
-            .map_err(|e| format!("{}: not an inkgraph manifest: {e}", path.display()))?;
+    pub fn read(path: &Path) -> Result<Manifest, ManifestError> {
+        let b = std::fs::read(path).map_err(|source| ManifestError::Read {
+            path: shown(path),
+            source,
+        })?;
+        let m: Manifest = serde_json::from_slice(&b).map_err(|source| ManifestError::Parse {
+            path: shown(path),
+            source,
+        })?;
         if m.v != 1 {
-            return Err(format!(
-                "{}: manifest version {} is not supported",
-                path.display(),
-                m.v
-            ));
+            return Err(ManifestError::Version {
+                path: shown(path),
+                v: m.v,
+            });
         }
         Ok(m)
     }
 
     /// Write atomically (temp file + rename).
-    pub fn write(&self, path: &Path) -> Result<(), String> {
+    pub fn write(&self, path: &Path) -> Result<(), ManifestError> {
         let tmp = path.with_extension("json.tmp");
         let body = serde_json::to_vec_pretty(self).expect("manifest json");
         std::fs::write(&tmp, body)
             .and_then(|_| std::fs::rename(&tmp, path))
-            .map_err(|e| format!("cannot write {}: {e}", path.display()))
+            .map_err(|source| ManifestError::Write {
+                path: shown(path),
+                source,
+            })
     }
 }

@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
+use inkgraph_graph::error::chain;
 use inkgraph_graph::events::{Event, NodeReport, Status, Summary};
 use inkgraph_graph::exec::{Engine, RunOptions, RunOutcome};
 use inkgraph_graph::ix::{NodeIx, PortIx, PortRef};
@@ -14,6 +15,7 @@ use inkgraph_graph::memo::MemoStats;
 use inkgraph_graph::plan::Plan;
 use inkgraph_graph::store::RecordKind;
 
+use crate::error::SubmitError;
 use crate::manifest::Manifest;
 use crate::plan::{FarmPlan, Job, Stage};
 use crate::slurm::{dead_tasks, safe_name, shared_root, task_of, ItemState, SlurmDispatcher};
@@ -69,7 +71,7 @@ impl<'a> SlurmRun<'a> {
         let prep = d
             .config
             .check()
-            .map_err(|e| format!("slurm config: {e}"))
+            .map_err(SubmitError::Config)
             .and_then(|_| run.prepare());
         let prep = match prep {
             Ok(p) => p,
@@ -106,11 +108,11 @@ impl<'a> SlurmRun<'a> {
         }
     }
 
-    /// The run fails as a whole: one error, nothing ran.
-    fn fail_all(&self, message: String) -> RunOutcome {
+    /// The run fails as a whole: one error (with its causes), nothing ran.
+    fn fail_all(&self, e: SubmitError) -> RunOutcome {
         self.emit(Event::Error {
             node: "(slurm)".into(),
-            message,
+            message: chain(&e),
         });
         self.emit(Event::RunDone {
             ok: false,
@@ -143,13 +145,10 @@ impl<'a> SlurmRun<'a> {
     }
 
     /// Write the manifest; clear stale records of the items to run.
-    fn prepare(&self) -> Result<Prepared, String> {
+    fn prepare(&self) -> Result<Prepared, SubmitError> {
         let root = shared_root(self.engine);
         if root.as_os_str().is_empty() {
-            return Err(
-                "the Slurm dispatcher needs an on-disk store on a shared filesystem (--cache-dir)"
-                    .into(),
-            );
+            return Err(SubmitError::NoSharedStore);
         }
         let stamp = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
@@ -160,13 +159,15 @@ impl<'a> SlurmRun<'a> {
             .join(format!("{stamp}-{}", std::process::id()));
         let exe = match self.d.config.worker.clone() {
             Some(p) => p,
-            None => std::env::current_exe()
-                .map_err(|e| format!("cannot locate the inkgraph binary for the workers: {e}"))?,
+            None => std::env::current_exe().map_err(SubmitError::CurrentExe)?,
         };
         let manifest = self.d.manifest(self.engine, self.plan, self.opts, &self.fp);
         let mpath = run_dir.join("manifest.json");
         let mkdir = |p: &std::path::Path| {
-            std::fs::create_dir_all(p).map_err(|e| format!("cannot create {}: {e}", p.display()))
+            std::fs::create_dir_all(p).map_err(|source| SubmitError::Mkdir {
+                path: p.display().to_string(),
+                source,
+            })
         };
         mkdir(&run_dir)?;
         for ms in &manifest.stages {
@@ -188,7 +189,7 @@ impl<'a> SlurmRun<'a> {
 
     /// Submit in order (every dependency names an earlier job); on a failure,
     /// cancel what was submitted.
-    fn submit(&self, prep: &Prepared) -> Result<Vec<String>, String> {
+    fn submit(&self, prep: &Prepared) -> Result<Vec<String>, SubmitError> {
         let mut ids: Vec<String> = Vec::with_capacity(self.fp.jobs.len());
         for (ji, j) in self.fp.jobs.iter().enumerate() {
             match self.submit_job(prep, ji, j, &ids) {
@@ -208,7 +209,7 @@ impl<'a> SlurmRun<'a> {
         ji: usize,
         j: &Job,
         ids: &[String],
-    ) -> Result<String, String> {
+    ) -> Result<String, SubmitError> {
         let s = &self.fp.stages[j.stage];
         let spath = prep
             .run_dir
@@ -216,12 +217,13 @@ impl<'a> SlurmRun<'a> {
         let log_dir = &prep.manifest.stages[j.stage].log_dir;
         let text = self
             .d
-            .script(&self.fp, j, &prep.mpath, log_dir, &prep.exe)
-            .map_err(|e| e.to_string())?;
+            .script(&self.fp, j, &prep.mpath, log_dir, &prep.exe)?;
         let options = self.d.sbatch_options(&self.fp, j, log_dir);
-        std::fs::write(&spath, text)
-            .map_err(|e| format!("cannot write {}: {e}", spath.display()))?;
-        self.d.sbatch(&spath, &options, &dependency_arg(j, ids))
+        std::fs::write(&spath, text).map_err(|source| SubmitError::Write {
+            path: spath.display().to_string(),
+            source,
+        })?;
+        Ok(self.d.sbatch(&spath, &options, &dependency_arg(j, ids))?)
     }
 
     fn note_submitted(&self, ids: &[String], prep: &Prepared, t0: Instant, plan_ms: f64) {

@@ -17,6 +17,7 @@ use inkgraph_graph::dispatch::Dispatcher;
 use inkgraph_graph::exec::{Engine, RunOptions, RunOutcome};
 use inkgraph_graph::plan::Plan;
 
+use crate::error::{shown, ConfigError, SlurmError};
 use crate::manifest::{JobSource, Manifest, ManifestStage};
 use crate::plan::{array_spec, FarmPlan, Job, Stage};
 use crate::shell::{quote, QuoteError};
@@ -73,32 +74,35 @@ impl Default for SlurmConfig {
 
 impl SlurmConfig {
     /// Parse a RON config (`Option` fields may be written bare: `partition: "debug"`).
-    pub fn from_ron(text: &str) -> Result<SlurmConfig, String> {
+    pub fn from_ron(text: &str) -> Result<SlurmConfig, ConfigError> {
         let c: SlurmConfig = ron::Options::default()
             .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
-            .from_str(text)
-            .map_err(|e| e.to_string())?;
+            .from_str(text)?;
         c.check()?;
         Ok(c)
     }
 
-    pub fn load(path: &Path) -> Result<SlurmConfig, String> {
-        let t = std::fs::read_to_string(path)
-            .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-        SlurmConfig::from_ron(&t).map_err(|e| format!("{}: {e}", path.display()))
+    pub fn load(path: &Path) -> Result<SlurmConfig, ConfigError> {
+        let t = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: shown(path),
+            source,
+        })?;
+        SlurmConfig::from_ron(&t).map_err(|e| ConfigError::In {
+            path: shown(path),
+            source: Box::new(e),
+        })
     }
 
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), ConfigError> {
         if self.array_size == 0 {
-            return Err("array_size must be at least 1".into());
+            return Err(ConfigError::ArraySize);
         }
         if self.max_array == Some(0) {
-            return Err("max_array must be at least 1".into());
+            return Err(ConfigError::MaxArray);
         }
         if !inkgraph_graph::doc::names::is_valid_name(&self.job_name) {
-            return Err(inkgraph_graph::doc::names::invalid_name_message(
-                "job_name",
-                &self.job_name,
+            return Err(ConfigError::JobName(
+                inkgraph_graph::doc::names::invalid_name_message("job_name", &self.job_name),
             ));
         }
         let settings = [
@@ -109,19 +113,16 @@ impl SlurmConfig {
         for (what, v) in settings {
             if let Some(v) = v {
                 if v.is_empty() || v.chars().any(|c| c.is_control() || c.is_whitespace()) {
-                    return Err(format!(
-                        "{what} {} must be one word without spaces or control characters",
-                        inkgraph_graph::doc::names::shown(v)
-                    ));
+                    return Err(ConfigError::Setting {
+                        what,
+                        shown: inkgraph_graph::doc::names::shown(v),
+                    });
                 }
             }
         }
         for a in &self.sbatch_args {
             if !a.starts_with('-') || a.chars().any(char::is_control) {
-                return Err(format!(
-                    "sbatch argument {} must be one option (`--name=value`) without control characters",
-                    inkgraph_graph::doc::names::shown(a)
-                ));
+                return Err(ConfigError::SbatchArg(inkgraph_graph::doc::names::shown(a)));
             }
         }
         Ok(())
@@ -401,7 +402,7 @@ impl SlurmDispatcher {
         script: &Path,
         options: &[String],
         deps: &str,
-    ) -> Result<String, String> {
+    ) -> Result<String, SlurmError> {
         let mut cmd = Command::new("sbatch");
         cmd.arg("--parsable");
         cmd.args(options);
@@ -409,17 +410,17 @@ impl SlurmDispatcher {
             cmd.arg(format!("--dependency={deps}"));
         }
         cmd.arg(script);
-        let out = cmd
-            .output()
-            .map_err(|e| format!("cannot run sbatch: {e} (is Slurm installed and on PATH?)"))?;
+        let out = cmd.output().map_err(SlurmError::SpawnSbatch)?;
         let stdout = String::from_utf8_lossy(&out.stdout);
         if !out.status.success() {
-            return Err(format!(
-                "sbatch {} failed: {}{}",
-                script.display(),
-                String::from_utf8_lossy(&out.stderr).trim(),
-                stdout.trim()
-            ));
+            return Err(SlurmError::Sbatch {
+                script: shown(script),
+                output: format!(
+                    "{}{}",
+                    String::from_utf8_lossy(&out.stderr).trim(),
+                    stdout.trim()
+                ),
+            });
         }
         let id = stdout
             .trim()
@@ -429,23 +430,23 @@ impl SlurmDispatcher {
             .trim()
             .to_string();
         if id.is_empty() || !id.chars().all(|c| c.is_ascii_digit()) {
-            return Err(format!("sbatch printed no job id: {stdout:?}"));
+            return Err(SlurmError::NoJobId(stdout.into_owned()));
         }
         Ok(id)
     }
 
-    pub(crate) fn squeue(ids: &[String]) -> Result<Vec<QueueEntry>, String> {
+    pub(crate) fn squeue(ids: &[String]) -> Result<Vec<QueueEntry>, SlurmError> {
         let out = Command::new("squeue")
             .args(["-h", "-o", "%i|%t|%r", "-j", &ids.join(",")])
             .output()
-            .map_err(|e| format!("cannot run squeue: {e}"))?;
+            .map_err(SlurmError::SpawnSqueue)?;
         let err = String::from_utf8_lossy(&out.stderr);
         if !out.status.success() {
             // Every job has left the queue (and its memory).
             if err.contains("Invalid job id") {
                 return Ok(vec![]);
             }
-            return Err(format!("squeue failed: {}", err.trim()));
+            return Err(SlurmError::Squeue(err.trim().to_string()));
         }
         Ok(parse_squeue(&String::from_utf8_lossy(&out.stdout)))
     }
@@ -604,7 +605,11 @@ mod tests {
         assert_eq!(c.array_size, 1000);
         assert_eq!(c.sbatch_args, vec!["--qos=low".to_string()]);
         let e = SlurmConfig::from_ron("(partiton: \"x\")").unwrap_err();
-        assert!(e.contains("partiton"), "{e}");
-        assert!(SlurmConfig::from_ron("(array_size: 0)").is_err());
+        assert!(matches!(e, ConfigError::Parse(_)), "{e:?}");
+        assert!(e.to_string().contains("partiton"), "{e}");
+        assert!(matches!(
+            SlurmConfig::from_ron("(array_size: 0)"),
+            Err(ConfigError::ArraySize)
+        ));
     }
 }

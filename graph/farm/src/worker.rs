@@ -9,15 +9,17 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
+use inkgraph_graph::error::chain;
 use inkgraph_graph::exec::{Engine, RunOptions, Slot, Slots};
 use inkgraph_graph::hash::{ContentId, Hash32};
 use inkgraph_graph::ix::{FrameRange, NodeIx, PortRef};
 use inkgraph_graph::memo::MemoStats;
-use inkgraph_graph::node::{Inputs, NodeError, Purity, SeqInfo};
+use inkgraph_graph::node::{ContractError, Inputs, NodeError, Purity, SeqInfo};
 use inkgraph_graph::plan::Plan;
 use inkgraph_graph::store::{item_key, Blobs, ItemRecord, Record, RecordKind, ShapeRec};
 use inkgraph_graph::value::{self, FrameSeq, FrameSeqWriter, Value};
 
+use crate::error::ItemError;
 use crate::manifest::{Manifest, ManifestStage};
 
 /// The record of node `i`'s outputs: its plan record, or, for an item-parallel
@@ -120,37 +122,72 @@ pub struct ItemJob<'a> {
 }
 
 /// Compute one work item and record its outcome in the store. The error
-/// message (also recorded) names the node, item, frames and log.
-pub fn run_item(engine: &Engine, plan: &Plan, job: &ItemJob) -> Result<ItemRecord, String> {
+/// (also recorded, with its source chain) names the node, item, frames and log.
+pub fn run_item(engine: &Engine, plan: &Plan, job: &ItemJob) -> Result<ItemRecord, ItemError> {
     let st = job.stage;
-    let i = plan.index_of(&st.node).ok_or_else(|| {
-        format!(
-            "the graph has no node `{}` (was the graph file edited after submission?)",
-            st.node
-        )
-    })?;
+    let i = plan
+        .index_of(&st.node)
+        .ok_or_else(|| ItemError::NoNode(st.node.clone()))?;
     if plan.plan_key(i) != st.plan_key {
-        return Err(format!(
-            "node `{}`: its plan key is {} here but {} at submission; the graph, its inputs or the overrides changed since (re-run `inkgraph run` to resubmit)",
-            st.node,
-            plan.plan_key(i).short(),
-            st.plan_key.short()
-        ));
+        return Err(ItemError::PlanKey {
+            node: st.node.clone(),
+            here: plan.plan_key(i),
+            then: st.plan_key,
+        });
     }
     let t0 = Instant::now();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(job.threads)
-        .build()
-        .map_err(|e| format!("thread pool: {e}"))?;
+        .build()?;
     let res = pool.install(|| compute(engine, plan, i, job));
-    let ms = t0.elapsed().as_secs_f64() * 1e3;
-    let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
-        .map(|h| h.trim().to_string())
-        .unwrap_or_default();
-    let node = plan.node(i);
-    let mut rec = ItemRecord {
+    let mut rec = item_record(plan, i, job, t0.elapsed().as_secs_f64() * 1e3);
+    let key = item_key(&st.plan_key, job.item as u64);
+    match res {
+        Ok((shape, len, blocks, memo)) => {
+            rec.ok = true;
+            rec.shape = shape;
+            rec.len = len;
+            rec.blocks = blocks;
+            rec.memo = memo;
+            engine
+                .store
+                .put_item(&key, &rec)
+                .map_err(|source| ItemError::Record {
+                    node: st.node.clone(),
+                    item: job.item,
+                    source,
+                })?;
+            Ok(rec)
+        }
+        Err(source) => {
+            let what = match rec.frames {
+                Some((a, b)) => format!("item {} (frames {a}..{b})", job.item),
+                None => "the whole node".to_string(),
+            };
+            let failure = ItemError::Failed {
+                node: st.node.clone(),
+                what,
+                source,
+            };
+            rec.error = Some(chain(&failure));
+            match engine.store.put_item(&key, &rec) {
+                Ok(()) => Err(failure),
+                Err(source) => Err(ItemError::RecordFailure {
+                    failure: Box::new(failure),
+                    source,
+                }),
+            }
+        }
+    }
+}
+
+/// Item `job.item` of node `i`, not yet done: its node, frames, log, host
+/// and time.
+fn item_record(plan: &Plan, i: NodeIx, job: &ItemJob, ms: f64) -> ItemRecord {
+    let st = job.stage;
+    ItemRecord {
         v: 1,
-        op: node.op.spec().name.to_string(),
+        op: plan.node(i).op.spec().name.to_string(),
         node: st.node.clone(),
         item: job.item as u64,
         frames: st
@@ -163,36 +200,11 @@ pub fn run_item(engine: &Engine, plan: &Plan, job: &ItemJob) -> Result<ItemRecor
         blocks: vec![],
         error: None,
         log: job.log.map(|p| p.display().to_string()),
-        host,
+        host: std::fs::read_to_string("/proc/sys/kernel/hostname")
+            .map(|h| h.trim().to_string())
+            .unwrap_or_default(),
         ms,
         memo: MemoStats::default(),
-    };
-    let key = item_key(&st.plan_key, job.item as u64);
-    match res {
-        Ok((shape, len, blocks, memo)) => {
-            rec.ok = true;
-            rec.shape = shape;
-            rec.len = len;
-            rec.blocks = blocks;
-            rec.memo = memo;
-            engine
-                .store
-                .put_item(&key, &rec)
-                .map_err(|e| format!("node `{}`: cannot record item {}: {e}", st.node, job.item))?;
-            Ok(rec)
-        }
-        Err(e) => {
-            let what = match rec.frames {
-                Some((a, b)) => format!("item {} (frames {a}..{b})", job.item),
-                None => "the whole node".to_string(),
-            };
-            let msg = format!("node `{}`, {what}: {e}", st.node);
-            rec.error = Some(msg.clone());
-            if let Err(we) = engine.store.put_item(&key, &rec) {
-                return Err(format!("{msg} (and recording the failure failed: {we})"));
-            }
-            Err(msg)
-        }
     }
 }
 
@@ -273,11 +285,11 @@ fn compute_chunk(
         end: to,
     } = seq.item_frames(job.item);
     if job.item >= seq.items() {
-        return Err(NodeError::other(format!(
-            "item {} is outside the node's {} items",
-            job.item,
-            seq.items()
-        )));
+        return Err(ContractError::ItemOutside {
+            item: job.item,
+            items: seq.items(),
+        }
+        .into());
     }
     let values = chunk_inputs(engine, plan, i, job)?;
     let progress = |_: u64, _: u64| {};
@@ -288,23 +300,19 @@ fn compute_chunk(
     };
     let out = node.op.run_frames(&ctx, &node.params, &inputs, from, to)?;
     if out.shape.chunk_frames != seq.chunk_frames {
-        return Err(NodeError::other(format!(
-            "the op wrote chunks of {} frames, it announced {}",
-            out.shape.chunk_frames, seq.chunk_frames
-        )));
+        return Err(ContractError::ChunkFrames {
+            wrote: out.shape.chunk_frames,
+            announced: seq.chunk_frames,
+        }
+        .into());
     }
     let mut w = FrameSeqWriter::new(engine.blobs(), out.shape);
     for (k, f) in out.frames.iter().enumerate() {
-        w.push(f).map_err(|e| NodeError::Frame {
-            frame: from + k,
-            message: e.to_string(),
-        })?;
+        w.push(f).map_err(|e| NodeError::frame(from + k, e))?;
     }
     let part = w.finish()?;
     if part.blocks.len() != out.shape.tile_count() {
-        return Err(NodeError::other(format!(
-            "frames {from}..{to} do not fill exactly one chunk"
-        )));
+        return Err(ContractError::ChunkFill { from, to }.into());
     }
     Ok((
         Some(out.shape.into()),

@@ -12,9 +12,10 @@
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use crate::error::chain;
 use crate::events::{Event, NodeReport, Status};
 use crate::ix::NodeIx;
-use crate::node::NodeError;
+use crate::node::{ContractError, NodeError};
 use crate::plan::Plan;
 use crate::store::Record;
 
@@ -101,7 +102,7 @@ impl Job<'_> {
                 .cloned()
                 .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
                 .unwrap_or_default();
-            Err(NodeError::other(format!("the node panicked: {msg}")))
+            Err(ContractError::Panicked(msg).into())
         }))
     }
 }
@@ -169,7 +170,8 @@ impl<'a> RunState<'a> {
                 NodeReport::new(self.plan, i, Status::NotRun)
             }
             Err(e) => {
-                let message = e.to_string();
+                // The failure with its source chain (a kernel error's own causes).
+                let message = chain(&e);
                 (self.emit)(Event::Error {
                     node: self.plan.node(i).id.clone(),
                     message: message.clone(),

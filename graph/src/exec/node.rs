@@ -10,7 +10,7 @@ use crate::events::{Event, Status};
 use crate::hash::{ContentId, Hash32};
 use crate::ix::{NodeIx, PortIx, PortRef};
 use crate::memo::{Memo, MemoStats};
-use crate::node::{Inputs, NodeError, OpSpec, Purity, RunCtx};
+use crate::node::{ContractError, Inputs, NodeError, OpSpec, Purity, RunCtx};
 use crate::plan::Plan;
 use crate::store::{Blobs, Record, RecordKind, StoreError};
 use crate::value::{self, Value};
@@ -315,16 +315,12 @@ fn verified(spec: &OpSpec, cached: &Record, ids: &[ContentId]) -> Result<(), Nod
         if cached.outputs.len() == ids.len() {
             return Ok(());
         }
-        return Err(NodeError::other(format!(
-            "cache verification failed: {} outputs recomputed, the cache holds {}",
-            ids.len(),
-            cached.outputs.len()
-        )));
+        return Err(ContractError::VerifyCount(ids.len(), cached.outputs.len()).into());
     };
-    Err(NodeError::other(format!(
-        "cache verification failed: output `{}` recomputed to {}, the cache holds {}",
-        spec.outputs.get(port).map_or("?", |p| p.name),
-        ids[port].short(),
-        cached.outputs[port].short()
-    )))
+    Err(ContractError::VerifyOutput {
+        port: spec.outputs.get(port).map_or("?", |p| p.name),
+        recomputed: ids[port].short(),
+        cached: cached.outputs[port].short(),
+    }
+    .into())
 }

@@ -123,7 +123,10 @@ fn contact_sheet_run(
     let caption_h = caption_height(lines, scale);
     if !bounds.is_empty() {
         let (w, h) = grid_size(&bounds, p.columns as usize, p.padding, caption_h);
-        if let Err(NodeError::Param { message, .. }) = ctx.limits.check_size("cell", w, h, 3) {
+        if let Err(NodeError::Param {
+            source: message, ..
+        }) = ctx.limits.check_size("cell", w, h, 3)
+        {
             return Err(NodeError::param(
                 "cell",
                 format!(

@@ -57,7 +57,7 @@ fn decode(ctx: &RunCtx, p: &decode_video::Params, file: &FileBlob) -> Result<Fra
         ));
     }
     let tmp = Scratch(scratch_path(&file.ext));
-    std::fs::write(&tmp.0, &file.bytes).map_err(|e| NodeError::file(&tmp.0, e.to_string()))?;
+    std::fs::write(&tmp.0, &file.bytes).map_err(|e| NodeError::file(&tmp.0, e))?;
     // Errors name the input port, not the private scratch file.
     let undecodable = |e: NodeError| {
         NodeError::input("file", format!("not a decodable .{} video: {e}", file.ext))
@@ -71,10 +71,7 @@ fn decode(ctx: &RunCtx, p: &decode_video::Params, file: &FileBlob) -> Result<Fra
     let mut writer = FrameSeqWriter::new(ctx.blobs.clone(), SeqShape::new(w, h, 3, Depth::U8));
     video::decode(&tmp.0, 0, None, |i, img| {
         ctx.check_cancel()?;
-        writer.push(&img).map_err(|e| NodeError::Frame {
-            frame: i,
-            message: e.to_string(),
-        })?;
+        writer.push(&img).map_err(|e| NodeError::frame(i, e))?;
         Ok(writer.len() < limit)
     })
     .map_err(|e| match e {

@@ -67,10 +67,8 @@ pub(super) fn run_frames(
     let read = |j: usize| -> Result<Image, NodeError> {
         ctx.check_cancel()?;
         let f = &files[j];
-        let img = image_file::read_image(f, &ctx.limits).map_err(|e| NodeError::Frame {
-            frame: index(j),
-            message: e.to_string(),
-        })?;
+        let img =
+            image_file::read_image(f, &ctx.limits).map_err(|e| NodeError::frame(index(j), e))?;
         image_file::crop(&img, &p.crop, "crop")
     };
     // The sequence's shape is the first frame's, as in the whole-node load.
@@ -83,9 +81,9 @@ pub(super) fn run_frames(
             let img = if j == 0 { head.clone() } else { read(j)? };
             if (img.width, img.height, img.channels) != (shape.width, shape.height, shape.channels)
             {
-                return Err(NodeError::Frame {
-                    frame: index(j),
-                    message: format!(
+                return Err(NodeError::frame(
+                    index(j),
+                    format!(
                         "{}: frame is {}x{}x{}, the sequence is {}x{}x{}",
                         files[j].display(),
                         img.width,
@@ -95,7 +93,7 @@ pub(super) fn run_frames(
                         shape.height,
                         shape.channels
                     ),
-                });
+                ));
             }
             Ok(img)
         })

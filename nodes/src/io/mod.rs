@@ -97,10 +97,8 @@ fn load_frames_run(ctx: &RunCtx, p: &load_frames::Params) -> Result<FrameSeq, No
                 SeqShape::new(img.width, img.height, img.channels, depth),
             )
         });
-        w.push(&img).map_err(|e| NodeError::Frame {
-            frame: i,
-            message: format!("{name}: {e}"),
-        })?;
+        w.push(&img)
+            .map_err(|e| NodeError::frame(i, format!("{name}: {e}")))?;
         Ok(w.len() < limit)
     };
     if video::is_video(path) {
@@ -124,10 +122,7 @@ fn load_frames_run(ctx: &RunCtx, p: &load_frames::Params) -> Result<FrameSeq, No
         }
         let total = (end - from) as u64;
         for (i, f) in files.iter().enumerate().take(end).skip(from) {
-            let img = image_file::read_image(f, &ctx.limits).map_err(|e| NodeError::Frame {
-                frame: i,
-                message: e.to_string(),
-            })?;
+            let img = image_file::read_image(f, &ctx.limits).map_err(|e| NodeError::frame(i, e))?;
             if !push(i, img, &f.display().to_string())? {
                 break;
             }
@@ -177,7 +172,7 @@ fn preview_run(ctx: &RunCtx, p: &preview::Params, seq: &FrameSeq) -> Result<File
             {
                 let mut enc = image::codecs::gif::GifEncoder::new_with_speed(&mut out, 10);
                 enc.set_repeat(image::codecs::gif::Repeat::Infinite)
-                    .map_err(|e| NodeError::other(e.to_string()))?;
+                    .map_err(NodeError::other)?;
                 let delay = image::Delay::from_numer_denom_ms((1000.0 / p.fps).round() as u32, 1);
                 for (i, f) in frames.by_ref().enumerate() {
                     ctx.check_cancel()?;
@@ -185,10 +180,7 @@ fn preview_run(ctx: &RunCtx, p: &preview::Params, seq: &FrameSeq) -> Result<File
                     let buf = image::RgbaImage::from_raw(f.width, f.height, f.to_rgba8())
                         .expect("rgba size");
                     enc.encode_frame(image::Frame::from_parts(buf, 0, 0, delay))
-                        .map_err(|e| NodeError::Frame {
-                            frame: i,
-                            message: e.to_string(),
-                        })?;
+                        .map_err(|e| NodeError::frame(i, e))?;
                     ctx.progress(i as u64 + 1, n as u64);
                 }
             }

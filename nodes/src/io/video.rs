@@ -135,7 +135,7 @@ pub fn decode(
     let _ = child.kill();
     let out = child
         .wait_with_output()
-        .map_err(|e| NodeError::file(path, e.to_string()))?;
+        .map_err(|e| NodeError::file(path, e))?;
     if kept == 0 {
         let err = String::from_utf8_lossy(&out.stderr);
         return Err(NodeError::file(
@@ -162,7 +162,7 @@ pub fn encode_mp4(
     scratch: &Path,
 ) -> Result<Vec<u8>, NodeError> {
     // MP4 needs a seekable output: write to a private temp file, read it back.
-    std::fs::create_dir_all(scratch).map_err(|e| NodeError::file(scratch, e.to_string()))?;
+    std::fs::create_dir_all(scratch).map_err(|e| NodeError::file(scratch, e))?;
     let tmp = scratch.join(format!("enc-{}-{}.mp4", std::process::id(), rand_suffix()));
     let (w2, h2) = (width & !1, height & !1);
     let mut child = tool("ffmpeg")?
@@ -213,11 +213,9 @@ pub fn encode_mp4(
             }
         }
     }
-    let out = child
-        .wait_with_output()
-        .map_err(|e| NodeError::other(e.to_string()))?;
+    let out = child.wait_with_output().map_err(NodeError::other)?;
     let res = if out.status.success() {
-        std::fs::read(&tmp).map_err(|e| NodeError::file(&tmp, e.to_string()))
+        std::fs::read(&tmp).map_err(|e| NodeError::file(&tmp, e))
     } else {
         Err(NodeError::other(format!(
             "ffmpeg failed to encode MP4: {}",

@@ -66,20 +66,43 @@ fn subject(e: &RegisterError) -> Option<&str> {
     })
 }
 
+/// A kernel error told in the node's names: displays the rewritten message and
+/// keeps the kernel's error, typed, for `downcast_ref` (its own sources follow it
+/// in an error chain).
+#[derive(Debug)]
+pub(crate) struct InNodeNames {
+    pub message: String,
+    pub kernel: RegisterError,
+}
+
+impl std::fmt::Display for InNodeNames {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for InNodeNames {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        // The kernel's own text is the message, renamed; its causes follow.
+        std::error::Error::source(&self.kernel)
+    }
+}
+
 /// The node error for a kernel error: a port error or a param error under the node's
-/// names, the message rewritten in those names.
+/// names, the message rewritten in those names, the kernel error kept as the source.
 pub(crate) fn node_err(e: RegisterError, names: &Names) -> NodeError {
     let message = names.rewrite(&e.to_string());
-    let Some(subject) = subject(&e) else {
-        return NodeError::other(message);
+    let renamed = subject(&e).map(|s| names.rewrite(s));
+    let source = InNodeNames { message, kernel: e };
+    let Some(renamed) = renamed else {
+        return NodeError::other(source);
     };
-    let renamed = names.rewrite(subject);
     // A list element (`sources[1]`) is reported on its port (`sources`).
     let base = renamed.split(['[', '.']).next().unwrap_or(&renamed);
     if names.params.contains(&base) {
-        NodeError::param(base, message)
+        NodeError::param(base, source)
     } else {
-        NodeError::input(&renamed, message)
+        NodeError::input(&renamed, source)
     }
 }
 
@@ -105,11 +128,18 @@ mod tests {
             input: "layers[1].mask".into(),
         };
         match node_err(e, &names) {
-            NodeError::Input { port, message } => {
+            NodeError::Input { port, source } => {
                 assert_eq!(port, "masks[1]");
+                let message = source.to_string();
                 assert!(
                     message.starts_with("masks[1]: the mask is empty"),
                     "{message}"
+                );
+                // The kernel's error is kept, typed, in its own names.
+                let kept = source.downcast_ref::<InNodeNames>().map(|s| &s.kernel);
+                assert!(
+                    matches!(kept, Some(RegisterError::EmptyMask { input }) if input == "layers[1].mask"),
+                    "{kept:?}"
                 );
             }
             e => panic!("{e:?}"),
@@ -123,7 +153,8 @@ mod tests {
             bh: 2,
         });
         match node_err(e, &names) {
-            NodeError::Input { port, message } => {
+            NodeError::Input { port, source } => {
+                let message = source.to_string();
                 assert_eq!(port, "moving");
                 assert!(message.starts_with("target is 4x4 but moving"), "{message}");
             }

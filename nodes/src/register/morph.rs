@@ -20,7 +20,7 @@ fn weights_or_equal(w: &[f64], k: usize) -> Result<Vec<f64>, NodeError> {
     } else {
         w.to_vec()
     };
-    normalise_weights("weights", &w, k).map_err(|e| NodeError::param("weights", e.to_string()))
+    normalise_weights("weights", &w, k).map_err(|e| NodeError::param("weights", e))
 }
 
 /// The `K × K` table of fields from the `K(K − 1)` warps in row order (the diagonal

@@ -89,7 +89,8 @@ fn disk(w: u32) -> Value {
 #[track_caller]
 fn expect_input(r: Result<Vec<Value>, NodeError>, port: &str, needle: &str) {
     match r {
-        Err(NodeError::Input { port: p, message }) => {
+        Err(NodeError::Input { port: p, source }) => {
+            let message = source.to_string();
             assert_eq!(p, port, "{message}");
             assert!(message.contains(needle), "{message:?} lacks {needle:?}");
         }
@@ -101,7 +102,8 @@ fn expect_input(r: Result<Vec<Value>, NodeError>, port: &str, needle: &str) {
 #[track_caller]
 fn expect_param(r: Result<Vec<Value>, NodeError>, param: &str, needle: &str) {
     match r {
-        Err(NodeError::Param { param: p, message }) => {
+        Err(NodeError::Param { param: p, source }) => {
+            let message = source.to_string();
             assert_eq!(p, param, "{message}");
             assert!(message.contains(needle), "{message:?} lacks {needle:?}");
         }

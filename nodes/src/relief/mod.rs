@@ -189,7 +189,7 @@ fn rl_err(e: rl::ReliefError) -> NodeError {
             };
             NodeError::param(name, reason)
         }
-        e => NodeError::other(e.to_string()),
+        e => NodeError::kernel(e),
     }
 }
 

@@ -186,12 +186,7 @@ fn clean_run(
             cleaned
                 .push(&image_from_frame(c))
                 .and_then(|_| albedo.push(&image_from_frame(a)))
-                .map_err(|e| {
-                    stop(NodeError::Frame {
-                        frame: t,
-                        message: e.to_string(),
-                    })
-                })
+                .map_err(|e| stop(NodeError::frame(t, e)))
         },
         |pr| {
             if let Some(&(_, start, share)) = PASS_SHARE.iter().find(|s| s.0 == pr.pass) {

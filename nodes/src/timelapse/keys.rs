@@ -122,7 +122,7 @@ pub fn decode(r: &mut Reader<'_>) -> Result<Arc<dyn CustomValue>, DecodeError> {
 fn export(v: &Value, dir: &Path, name: &str) -> std::io::Result<Vec<PathBuf>> {
     let k = v.custom::<Keyframes>().expect("keyframes value");
     let mut files = Vec::new();
-    let err = |e: String| std::io::Error::other(e);
+    let err = std::io::Error::other::<inkgraph_graph::export::PngError>;
     for (i, img) in k.images.iter().enumerate() {
         let p = dir.join(format!("{name}_key{i:04}.png"));
         write_png(&super::image_from_frame(img), &p).map_err(err)?;

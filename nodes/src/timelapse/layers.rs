@@ -74,7 +74,7 @@ fn export(v: &Value, dir: &Path, name: &str) -> std::io::Result<Vec<PathBuf>> {
     for i in (0..n).step_by(step) {
         for (suffix, img) in layer_images(&l.stack, i).map_err(|e| err(e.to_string()))? {
             let p = dir.join(format!("{name}_{i:05}{suffix}.png"));
-            write_png(&img, &p).map_err(err)?;
+            write_png(&img, &p).map_err(std::io::Error::other)?;
             files.push(p);
         }
     }
@@ -141,8 +141,8 @@ fn stats(l: &Layers) -> serde_json::Value {
 
 fn ly_err(e: LayersError) -> NodeError {
     match e {
-        LayersError::InvalidParam { .. } => NodeError::other(e.to_string()),
-        e => NodeError::other(e.to_string()),
+        LayersError::InvalidParam { .. } => NodeError::kernel(e),
+        e => NodeError::kernel(e),
     }
 }
 
@@ -237,15 +237,9 @@ fn decompose_run(
     let mut before = base.clone();
     for k in 1..seq.len {
         ctx.check_cancel()?;
-        let after = rgb(&r.frame(k)?, "frames").map_err(|e| NodeError::Frame {
-            frame: k,
-            message: e.to_string(),
-        })?;
+        let after = rgb(&r.frame(k)?, "frames").map_err(|e| NodeError::frame(k, e))?;
         dec.push(&before, &after, k - 1)
-            .map_err(|e| NodeError::Frame {
-                frame: k - 1,
-                message: e.to_string(),
-            })?;
+            .map_err(|e| NodeError::frame(k - 1, e))?;
         let layer = &dec.stack().layers()[k - 1];
         replay.push(layer);
         check.add(replay.canvas(), &after, layer.area_above(m.model(), 0.1));

@@ -26,10 +26,10 @@ pub const STAGE_DEPTH: Depth = Depth::U16;
 pub fn frame_from_image(img: &Image, frame: usize) -> Result<Frame, NodeError> {
     let c = img.channels as usize;
     if c < 3 {
-        return Err(NodeError::Frame {
+        return Err(NodeError::frame(
             frame,
-            message: format!("expected RGB frames, found {c} channel(s)"),
-        });
+            format!("expected RGB frames, found {c} channel(s)"),
+        ));
     }
     let src = img.f32_cow();
     let data = if c == 3 {
@@ -39,10 +39,8 @@ pub fn frame_from_image(img: &Image, frame: usize) -> Result<Frame, NodeError> {
             .flat_map(|p| [p[0], p[1], p[2]])
             .collect()
     };
-    Frame::new(img.width as usize, img.height as usize, data).map_err(|e| NodeError::Frame {
-        frame,
-        message: e.to_string(),
-    })
+    Frame::new(img.width as usize, img.height as usize, data)
+        .map_err(|e| NodeError::frame(frame, e))
 }
 
 /// A kernel frame as an f32 RGB engine image.
@@ -61,11 +59,8 @@ pub fn tl_err(e: TimelapseError, frame: Option<usize>) -> NodeError {
             },
             _,
         ) => NodeError::param(param, format!("{value} is out of range {range}")),
-        (e, Some(frame)) => NodeError::Frame {
-            frame,
-            message: e.to_string(),
-        },
-        (e, None) => NodeError::other(e.to_string()),
+        (e, Some(frame)) => NodeError::frame(frame, e),
+        (e, None) => NodeError::kernel(e),
     }
 }
 
