@@ -86,11 +86,9 @@ fn run(nested: bool) -> (String, String) {
     reg.register(kfail::Node);
     let reg = Arc::new(reg);
     let l = session::load(&dir.path().join("g.ron"), &[], DocLimits::default())
-        .ok()
-        .expect("loads");
+        .unwrap_or_else(|e| panic!("{}", e.render(false)));
     let v = session::variants(&l, &reg, &DocLimits::default())
-        .ok()
-        .expect("validates");
+        .unwrap_or_else(|d| panic!("{}", d.render(&l.sources, false)));
     let store = Arc::new(Store::in_memory(1 << 20));
     let plan = Plan::new(
         v.into_iter().next().unwrap().graph,

@@ -231,6 +231,17 @@ mod tests {
     }
 
     #[test]
+    fn records_written_before_memo_counts_still_read() {
+        // An item record as written before the `memo` field existed.
+        let body = br#"{"v":1,"op":"o","node":"n","item":0,"frames":null,"ok":true,"shape":null,"len":0,"blocks":[],"error":null,"log":null,"host":"h","ms":1.0}"#;
+        let mut b = body.to_vec();
+        b.push(b'\n');
+        b.extend_from_slice(Hash32::of(body).hex().as_bytes());
+        let r = ItemRecord::from_bytes(&b).expect("old records parse");
+        assert!(r.ok && r.memo.is_empty());
+    }
+
+    #[test]
     fn item_records_round_trip_and_need_their_blocks() {
         let dir = tempfile::tempdir().unwrap();
         let s = Store::open(dir.path(), 1 << 20).unwrap();
