@@ -57,7 +57,7 @@ fn relief_preview(v: &Value) -> Vec<(String, Image)> {
     );
     vec![(
         "_render".to_string(),
-        Image::from_u8(img.width as u32, img.height as u32, 3, img.data),
+        crate::convert::image_u8_from_raster(&img),
     )]
 }
 

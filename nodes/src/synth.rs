@@ -6,25 +6,9 @@ use inkgraph_graph::value::{Depth, FrameSeqWriter, SeqShape};
 use inkgraph_graph::{choice, node, params, FrameSeq, Image, NodeError, Purity, Registry, RunCtx};
 use inkgraph_synth as sy;
 
+use crate::convert::{image_from_raster, raster_from_image};
+
 const CITE: &str = "Fišer, Jamriška, Lukáč, Shechtman, Asente, Lu, Sýkora: StyLit: Illumination-Guided Example-Based Stylization of 3D Renderings, SIGGRAPH 2016";
-
-fn to_sy(img: &Image) -> sy::Image {
-    sy::Image {
-        width: img.width as usize,
-        height: img.height as usize,
-        channels: img.channels as usize,
-        data: img.to_f32(),
-    }
-}
-
-fn from_sy(img: &sy::Image) -> Image {
-    Image::from_f32(
-        img.width as u32,
-        img.height as u32,
-        img.channels as u8,
-        img.data.clone(),
-    )
-}
 
 fn sy_err(e: sy::SynthError) -> NodeError {
     NodeError::other(e.to_string())
@@ -144,7 +128,7 @@ fn stylit_run(
     p: &StylitNodeParams,
     inp: stylit::Inputs,
 ) -> Result<stylit::Outputs, NodeError> {
-    let style: Vec<sy::Image> = inp.style.iter().map(|i| to_sy(i)).collect();
+    let style: Vec<sy::Raster> = inp.style.iter().map(|i| raster_from_image(i)).collect();
     let (src, dst) = (inp.source_guides, inp.target_guides);
     if src.len() != dst.len() {
         return Err(NodeError::input(
@@ -162,8 +146,8 @@ fn stylit_run(
         .zip(&dst)
         .zip(&w)
         .map(|((s, t), &weight)| sy::GuidePair {
-            source: to_sy(s),
-            target: to_sy(t),
+            source: raster_from_image(s),
+            target: raster_from_image(t),
             weight,
         })
         .collect();
@@ -187,14 +171,13 @@ fn stylit_run(
         .unwrap_or_else(|| Image::zeros(tw, th, 2));
     let err = out
         .error
-        .as_ref()
-        .map(from_sy)
+        .map(image_from_raster)
         .unwrap_or_else(|| Image::zeros(tw, th, 1));
     let s = &out.stats;
     let stats = serde_json::json!({"levels": s.levels, "mean_patch_error": s.mean_patch_error, "patch_energy": s.patch_energy, "max_reuse": s.max_reuse, "source_coverage": s.source_coverage, "uniformity": p.uniformity.name(), "em_iterations": s.em_iterations, "retrieval_rounds": s.retrieval_rounds});
     // (Per-level timings are not part of the output: cached outputs must be deterministic.)
     Ok(stylit::Outputs {
-        image: from_sy(&out.image),
+        image: image_from_raster(out.image),
         nnf,
         error: err,
         stats,
@@ -228,8 +211,12 @@ fn stylit_sequence_run(
     p: &StylitNodeParams,
     inp: stylit_sequence::Inputs,
 ) -> Result<FrameSeq, NodeError> {
-    let style: Vec<sy::Image> = inp.style.iter().map(|i| to_sy(i)).collect();
-    let src: Vec<sy::Image> = inp.source_guides.iter().map(|i| to_sy(i)).collect();
+    let style: Vec<sy::Raster> = inp.style.iter().map(|i| raster_from_image(i)).collect();
+    let src: Vec<sy::Raster> = inp
+        .source_guides
+        .iter()
+        .map(|i| raster_from_image(i))
+        .collect();
     let seqs = inp.target_guides;
     if seqs.len() != src.len() {
         return Err(NodeError::input(
@@ -250,10 +237,10 @@ fn stylit_sequence_run(
     }
     ctx.limits.check_frames("target_guides", n)?;
     let w = weights(p, src.len())?;
-    let frames: Vec<Vec<sy::Image>> = (0..n)
+    let frames: Vec<Vec<sy::Raster>> = (0..n)
         .map(|f| {
             seqs.iter()
-                .map(|s| s.frame(f).map(|i| to_sy(&i)))
+                .map(|s| s.frame(f).map(|i| raster_from_image(&i)))
                 .collect::<Result<Vec<_>, _>>()
         })
         .collect::<Result<_, _>>()?;
@@ -278,8 +265,8 @@ fn stylit_sequence_run(
             Depth::U8,
         ),
     );
-    for (i, o) in outs.iter().enumerate() {
-        wr.push(&from_sy(&o.image))?;
+    for (i, o) in outs.into_iter().enumerate() {
+        wr.push(&image_from_raster(o.image))?;
         ctx.progress(i as u64 + 1, n as u64);
     }
     Ok(wr.finish()?)
@@ -324,8 +311,8 @@ node! {
             fdog_iterations: p.iterations,
             ..Default::default()
         };
-        let out = sy::fdog(&to_sy(inp.image), &fp).map_err(sy_err)?;
-        Ok(Outputs { lines: from_sy(&out.lines), response: from_sy(&out.response) })
+        let out = sy::fdog(&raster_from_image(inp.image), &fp).map_err(sy_err)?;
+        Ok(Outputs { lines: image_from_raster(out.lines), response: image_from_raster(out.response) })
     }
 }
 
@@ -351,8 +338,8 @@ node! {
         image: Image, }
     run(_ctx, p, inp) {
         let bp = sy::BilateralParams { sigma_space: p.sigma_space as f32, sigma_intensity: p.sigma_intensity as f32 };
-        let out = sy::joint_bilateral(&to_sy(inp.image), &to_sy(inp.guide), &bp).map_err(sy_err)?;
-        Ok(Outputs { image: from_sy(&out) })
+        let out = sy::joint_bilateral(&raster_from_image(inp.image), &raster_from_image(inp.guide), &bp).map_err(sy_err)?;
+        Ok(Outputs { image: image_from_raster(out) })
     }
 }
 
@@ -368,8 +355,8 @@ node! {
     outputs { /// Blurred image (f32).
         image: Image, }
     run(_ctx, p, inp) {
-        let out = sy::gaussian_blur(&to_sy(inp.image), p.sigma as f32).map_err(sy_err)?;
-        Ok(Outputs { image: from_sy(&out) })
+        let out = sy::gaussian_blur(&raster_from_image(inp.image), p.sigma as f32).map_err(sy_err)?;
+        Ok(Outputs { image: image_from_raster(out) })
     }
 }
 
@@ -388,8 +375,8 @@ node! {
     outputs { /// Blurred 1-channel guide.
         guide: Image, }
     run(_ctx, p, inp) {
-        let out = sy::stroke_mask_guide(&to_sy(inp.mask), p.channel, p.sigma as f32).map_err(sy_err)?;
-        Ok(Outputs { guide: from_sy(&out) })
+        let out = sy::stroke_mask_guide(&raster_from_image(inp.mask), p.channel, p.sigma as f32).map_err(sy_err)?;
+        Ok(Outputs { guide: image_from_raster(out) })
     }
 }
 
@@ -421,7 +408,7 @@ fn label_guide(img: &Image) -> Result<Image, NodeError> {
     };
     let out =
         sy::label_color_guide(&labels, img.width as usize, img.height as usize).map_err(sy_err)?;
-    Ok(from_sy(&out))
+    Ok(image_from_raster(out))
 }
 
 pub fn register(reg: &mut Registry) {

@@ -41,16 +41,16 @@ fn main() {
     let pairs = 24;
     let (w, h) = (size, size);
     let strokes = support::random_pd_strokes(w, h, pairs, 42);
-    let frames: Vec<RgbImage<f32>> = support::to_f32(&support::quantize8(&support::pd_video(
+    let frames: Vec<Raster> = support::to_f32(&support::quantize8(&support::pd_video(
         &support::canvas(w, h),
         &strokes,
     )));
     let changed: f64 = frames
         .windows(2)
         .map(|p| {
-            p[0].data()
+            p[0].data
                 .chunks(3)
-                .zip(p[1].data().chunks(3))
+                .zip(p[1].data.chunks(3))
                 .filter(|(a, b)| a != b)
                 .count() as f64
         })
@@ -64,8 +64,8 @@ fn main() {
         "bench_decompose: {w}x{h}, {pairs} frame pairs, {:.1}% pixels changed per pair, {threads} threads, median of {runs} runs",
         100.0 * changed
     );
-    let mut pd = RgbaLayer::<f32>::filled(w, h, [0.0; 4]).unwrap();
-    let mut km = KmLayer::<f32>::filled(w, h, [0.0; 6]).unwrap();
+    let mut pd = filled_raster(w, h, &[0.0; 4]).unwrap();
+    let mut km = filled_raster(w, h, &[0.0; 6]).unwrap();
     let report = |name: &str, f: &mut (dyn FnMut() + Send)| {
         pool.install(&mut *f); // warm-up
         let (times, cpus): (Vec<f64>, Vec<f64>) = (0..runs)
@@ -106,7 +106,7 @@ fn main() {
         }
     });
     let mp = KmMixParams::default();
-    let mut mix = MixLayer::<f32>::filled(frames[0].width(), frames[0].height(), [0.0; 6]).unwrap();
+    let mut mix = filled_raster(frames[0].width, frames[0].height, &[0.0; 6]).unwrap();
     report("Kubelka-Munk mixing (App. C)", &mut || {
         let mut st = KmMixState::from_first_frame(&frames[0]).unwrap();
         for f in &frames[1..] {

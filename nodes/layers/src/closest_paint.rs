@@ -31,7 +31,9 @@ use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use rayon::prelude::*;
 
 use crate::error::{check_param, LayersError, Result};
-use crate::image::{check_pair, RgbImage, RgbaLayer, ROWS_PER_CHUNK};
+use crate::image::{
+    check_channels, check_pair, check_same_size, raster_from_vec, Raster, RGBA, ROWS_PER_CHUNK,
+};
 use crate::pd::small_alpha_pixel;
 use crate::real::Real;
 
@@ -142,18 +144,18 @@ impl Normal {
 /// docs; Tan et al. 2015, §4, CLOSEST-PAINT) over its changed pixels. `None` when nothing
 /// changed or the system is degenerate.
 pub fn estimate_paint<T: Real>(
-    before: &RgbImage<T>,
-    after: &RgbImage<T>,
+    before: &Raster<T>,
+    after: &Raster<T>,
     params: &ClosestPaintParams,
 ) -> Result<Option<[f64; 3]>> {
     check_params(params)?;
     check_pair(before, after)?;
     let thr2 = params.change_threshold * params.change_threshold;
-    let rows = ROWS_PER_CHUNK * before.width() * 3;
+    let rows = ROWS_PER_CHUNK * before.width * 3;
     let parts: Vec<Normal> = before
-        .data()
+        .data
         .par_chunks(rows)
-        .zip(after.data().par_chunks(rows))
+        .zip(after.data.par_chunks(rows))
         .map(|(b, a)| {
             let mut n = Normal::default();
             for (bp, ap) in b.chunks_exact(3).zip(a.chunks_exact(3)) {
@@ -277,15 +279,16 @@ pub fn explain_pixel(
 /// §4, CLOSEST-PAINT; module docs for the least squares, the quantization-correcting
 /// projection and the fallback rule).
 pub fn closest_paint<T: Real>(
-    before: &RgbImage<T>,
-    after: &RgbImage<T>,
+    before: &Raster<T>,
+    after: &Raster<T>,
     params: &ClosestPaintParams,
-) -> Result<(RgbaLayer<T>, ClosestPaintReport)> {
-    let mut out = RgbaLayer::from_vec(
+) -> Result<(Raster<T>, ClosestPaintReport)> {
+    let mut out = raster_from_vec(
         "layer",
-        before.width(),
-        before.height(),
-        vec![T::ZERO; before.len_pixels() * 4],
+        before.width,
+        before.height,
+        RGBA,
+        vec![T::ZERO; before.pixels() * RGBA],
     )?;
     let report = closest_paint_into(before, after, params, &mut out)?;
     Ok((out, report))
@@ -302,17 +305,18 @@ struct Pass {
 
 /// [`closest_paint`] writing into a caller-owned layer (no per-pixel allocation).
 pub fn closest_paint_into<T: Real>(
-    before: &RgbImage<T>,
-    after: &RgbImage<T>,
+    before: &Raster<T>,
+    after: &Raster<T>,
     params: &ClosestPaintParams,
-    out: &mut RgbaLayer<T>,
+    out: &mut Raster<T>,
 ) -> Result<ClosestPaintReport> {
     check_params(params)?;
     check_pair(before, after)?;
-    out.check_same_size("out", before, "before")?;
+    check_channels(out, "out", RGBA)?;
+    check_same_size(out, "out", before, "before")?;
     let thr2 = params.change_threshold * params.change_threshold;
     let step = params.quantization_step;
-    let w = before.width();
+    let w = before.width;
     let (rb, rl) = (ROWS_PER_CHUNK * w * 3, ROWS_PER_CHUNK * w * 4);
     // Unexplained pixels carry alpha = NaN between rounds.
     let nan = T::from_f64(f64::NAN);
@@ -327,9 +331,9 @@ pub fn closest_paint_into<T: Real>(
             Some(s) => s,
             None => {
                 let parts: Vec<Normal> = before
-                    .data()
+                    .data
                     .par_chunks(rb)
-                    .zip(after.data().par_chunks(rb))
+                    .zip(after.data.par_chunks(rb))
                     .map(|(b, a)| {
                         let mut n = Normal::default();
                         for (bp, ap) in b.chunks_exact(3).zip(a.chunks_exact(3)) {
@@ -352,10 +356,10 @@ pub fn closest_paint_into<T: Real>(
             break;
         }
         let parts: Vec<Pass> = out
-            .data_mut()
+            .data
             .par_chunks_mut(rl)
-            .zip(before.data().par_chunks(rb))
-            .zip(after.data().par_chunks(rb))
+            .zip(before.data.par_chunks(rb))
+            .zip(after.data.par_chunks(rb))
             .map(|((o, b), a)| {
                 let mut pass = Pass::default();
                 for ((op, bp), ap) in o
@@ -415,10 +419,10 @@ pub fn closest_paint_into<T: Real>(
     }
     // SMALL-ALPHA fallback for what no paint explained.
     if pending > 0 {
-        out.data_mut()
+        out.data
             .par_chunks_mut(rl)
-            .zip(before.data().par_chunks(rb))
-            .zip(after.data().par_chunks(rb))
+            .zip(before.data.par_chunks(rb))
+            .zip(after.data.par_chunks(rb))
             .for_each(|((o, b), a)| {
                 for ((op, bp), ap) in o
                     .chunks_exact_mut(4)

@@ -13,7 +13,9 @@ use std::ops::Range;
 use rayon::prelude::*;
 
 use crate::error::{LayersError, Result};
-use crate::image::{check_size, RgbImage, ROWS_PER_CHUNK};
+use crate::image::{
+    check_channels, check_finite, check_size, check_unit, Raster, RGB, ROWS_PER_CHUNK,
+};
 use crate::km::km_over_pixel;
 use crate::km_mix::{add_pixel, reflectance_from_ks, state_from_reflectance, MIX_CHANNELS};
 use crate::pd::over_pixel;
@@ -141,9 +143,9 @@ fn check_range(stack: &LayerStack, range: &Range<usize>) -> Result<()> {
 /// last frame. Works for any scalar type (values stored as `f32`).
 pub fn composite_range<T: Real>(
     stack: &LayerStack,
-    base: &RgbImage<T>,
+    base: &Raster<T>,
     range: Range<usize>,
-) -> Result<RgbImage<T>> {
+) -> Result<Raster<T>> {
     let mut out = base.clone();
     composite_range_in_place(stack, &mut out, range)?;
     Ok(out)
@@ -152,24 +154,25 @@ pub fn composite_range<T: Real>(
 /// In-place [`composite_range`].
 pub fn composite_range_in_place<T: Real>(
     stack: &LayerStack,
-    canvas: &mut RgbImage<T>,
+    canvas: &mut Raster<T>,
     range: Range<usize>,
 ) -> Result<()> {
+    check_channels(canvas, "base", RGB)?;
     check_size(
         "base",
-        canvas.width(),
-        canvas.height(),
+        canvas.width,
+        canvas.height,
         "layer stack",
         stack.width(),
         stack.height(),
     )?;
-    canvas.check_finite("base")?;
+    check_finite(canvas, "base")?;
     check_range(stack, &range)?;
     let w = stack.width();
     let model = stack.model();
     let layers = &stack.layers()[range];
     canvas
-        .data_mut()
+        .data
         .par_chunks_mut(ROWS_PER_CHUNK * w * 3)
         .enumerate()
         .for_each(|(ci, chunk)| {
@@ -191,18 +194,19 @@ pub fn composite_range_in_place<T: Real>(
 #[derive(Debug, Clone)]
 pub struct Replayer {
     model: LayerModel,
-    canvas: RgbImage<f32>,
+    canvas: Raster,
     /// Mixing only: `(K̄, S̄)` of every pixel ([`crate::km_mix`]).
     ks: Option<Vec<f64>>,
 }
 
 impl Replayer {
     /// Starts from `base` (frame 0).
-    pub fn new(model: LayerModel, base: &RgbImage<f32>) -> Result<Self> {
-        base.check_unit("base")?;
+    pub fn new(model: LayerModel, base: &Raster) -> Result<Self> {
+        check_channels(base, "base", RGB)?;
+        check_unit(base, "base")?;
         let ks = (model == LayerModel::KubelkaMunkMix).then(|| {
-            let mut ks = vec![0.0; base.len_pixels() * MIX_CHANNELS];
-            crate::km_mix::state_rows(base.data(), &mut ks);
+            let mut ks = vec![0.0; base.pixels() * MIX_CHANNELS];
+            crate::km_mix::state_rows(&base.data, &mut ks);
             ks
         });
         Ok(Replayer {
@@ -214,13 +218,13 @@ impl Replayer {
 
     /// Applies the next layer (it must be of this replayer's canvas size).
     pub fn push(&mut self, layer: &StoredLayer) {
-        let (w, ch) = (self.canvas.width(), self.model.channels());
+        let (w, ch) = (self.canvas.width, self.model.channels());
         let b = layer.bbox();
         for y in b.y0..b.y0 + b.height {
             for (x, vals) in layer.row(y, ch) {
                 for (i, px) in vals.chunks_exact(ch).enumerate() {
                     let p = y * w + x + i;
-                    let rgb = &mut self.canvas.data_mut()[p * 3..p * 3 + 3];
+                    let rgb = &mut self.canvas.data[p * 3..p * 3 + 3];
                     match self.ks.as_mut() {
                         Some(ks) => {
                             let st = &mut ks[p * MIX_CHANNELS..(p + 1) * MIX_CHANNELS];
@@ -240,7 +244,7 @@ impl Replayer {
     }
 
     /// The replayed painting so far.
-    pub fn canvas(&self) -> &RgbImage<f32> {
+    pub fn canvas(&self) -> &Raster {
         &self.canvas
     }
 

@@ -4,7 +4,7 @@
 
 use crate::closest_paint::{closest_paint_into, ClosestPaintParams, ClosestPaintReport};
 use crate::error::{LayersError, Result};
-use crate::image::{at_frame, check_size, KmLayer, MixLayer, RgbImage, RgbaLayer};
+use crate::image::{at_frame, check_size, filled_raster, Raster, KM, RGBA};
 use crate::km::km_decompose_into;
 use crate::km_mix::{KmMixParams, KmMixState};
 use crate::pd::{small_alpha_into, SmallAlphaParams};
@@ -54,10 +54,10 @@ pub struct Decomposer {
     height: usize,
     stack: LayerStack,
     reports: Vec<ClosestPaintReport>,
-    pd: RgbaLayer<f32>,
-    km: Option<KmLayer<f32>>,
+    pd: Raster,
+    km: Option<Raster>,
     /// Mixing: the running state (from the first `before`) and the layer buffer.
-    mix: Option<(Option<KmMixState>, MixLayer<f32>)>,
+    mix: Option<(Option<KmMixState>, Raster)>,
     mix_clamped: usize,
 }
 
@@ -65,12 +65,12 @@ impl Decomposer {
     /// A decomposer for `width`×`height` frames.
     pub fn new(method: Method, width: usize, height: usize) -> Result<Self> {
         let km = if method.model() == LayerModel::KubelkaMunk {
-            Some(KmLayer::<f32>::filled(width, height, [0.0; 6])?)
+            Some(filled_raster(width, height, &[0.0; KM])?)
         } else {
             None
         };
         let mix = if method.model() == LayerModel::KubelkaMunkMix {
-            Some((None, MixLayer::<f32>::filled(width, height, [0.0; 6])?))
+            Some((None, filled_raster(width, height, &[0.0; KM])?))
         } else {
             None
         };
@@ -80,7 +80,7 @@ impl Decomposer {
             height,
             stack: LayerStack::new(method.model(), width, height)?,
             reports: Vec::new(),
-            pd: RgbaLayer::<f32>::filled(width, height, [0.0; 4])?,
+            pd: filled_raster(width, height, &[0.0; RGBA])?,
             km,
             mix,
             mix_clamped: 0,
@@ -91,12 +91,12 @@ impl Decomposer {
     /// layer of painting time `k`. Errors name the frame. Mixing keeps a running state:
     /// only the first pushed `before` is read (it starts the state), and pairs must come
     /// in video order.
-    pub fn push(&mut self, before: &RgbImage<f32>, after: &RgbImage<f32>, k: usize) -> Result<()> {
+    pub fn push(&mut self, before: &Raster, after: &Raster, k: usize) -> Result<()> {
         for (f, i) in [(before, k), (after, k + 1)] {
             check_size(
                 "frame",
-                f.width(),
-                f.height(),
+                f.width,
+                f.height,
                 "frame 0",
                 self.width,
                 self.height,
@@ -106,6 +106,7 @@ impl Decomposer {
         let tag = |e: LayersError| match e {
             LayersError::NonFinite { ref input, .. }
             | LayersError::OutOfRange { ref input, .. }
+            | LayersError::Channels { ref input, .. }
                 if input == "after" =>
             {
                 at_frame(e, k + 1)
@@ -157,7 +158,7 @@ impl Decomposer {
 
 /// Decomposes `frames` (at least two, all the same size, values in `[0,1]`) into one layer
 /// per consecutive pair with `method`. Errors name the frame index.
-pub fn decompose_video(frames: &[RgbImage<f32>], method: &Method) -> Result<Decomposition> {
+pub fn decompose_video(frames: &[Raster], method: &Method) -> Result<Decomposition> {
     if frames.len() < 2 {
         return Err(LayersError::Empty {
             input: format!("frames (need at least 2, got {})", frames.len()),
@@ -165,7 +166,7 @@ pub fn decompose_video(frames: &[RgbImage<f32>], method: &Method) -> Result<Deco
             height: 0,
         });
     }
-    let mut d = Decomposer::new(*method, frames[0].width(), frames[0].height())?;
+    let mut d = Decomposer::new(*method, frames[0].width, frames[0].height)?;
     for k in 0..frames.len() - 1 {
         d.push(&frames[k], &frames[k + 1], k)?;
     }

@@ -32,6 +32,17 @@ pub enum LayersError {
         /// Channels per pixel.
         channels: usize,
     },
+    /// A raster with the wrong number of channels (frames are RGB, Porter-Duff layers
+    /// RGBA, Kubelka-Munk layers 6-channel).
+    #[error("{input}: {found} channel(s), expected {expected}")]
+    Channels {
+        /// Which input.
+        input: String,
+        /// Channels required.
+        expected: usize,
+        /// Channels found.
+        found: usize,
+    },
     /// Two inputs that must have the same size do not.
     #[error(
         "{input}: size {found_w}x{found_h}, expected {expected_w}x{expected_h} (as {reference})"

@@ -1,228 +1,186 @@
-//! Small dense image types: interleaved `C`-channel rasters and boolean masks.
+//! The layer kernels' use of the one kernel image type, [`Raster`] (from
+//! `inkgraph-raster`), and boolean masks.
 //!
-//! Frames are [`RgbImage`] (interleaved RGB in `[0, 1]`, `width * height * 3`). Porter-Duff
-//! layers are [`RgbaLayer`] (straight, i.e. not premultiplied, paint RGB + alpha), Kubelka-Munk
-//! layering layers are [`KmLayer`] (per channel reflectance `R` then transmittance `T`), and
-//! Kubelka-Munk mixing layers are [`MixLayer`] (the new paint's absorption and scattering).
+//! Frames are 3-channel rasters (interleaved RGB in `[0, 1]`). Porter-Duff layers have
+//! [`RGBA`] = 4 channels (straight, i.e. not premultiplied, paint RGB + alpha),
+//! Kubelka-Munk layering layers [`KM`] = 6 (per channel reflectance `R` then
+//! transmittance `T`), and Kubelka-Munk mixing layers [`KM`] = 6 too (the new paint's
+//! absorption and scattering changes `[ΔK_r, ΔK_g, ΔK_b, ΔS_r, ΔS_g, ΔS_b]`, added to the
+//! running state, [`crate::km_mix`]). Every kernel checks the channel count of its inputs
+//! ([`check_channels`]) and runs its per-pixel loop over fixed-size arrays (the channel
+//! count is a const parameter of the loop helpers, not of the type).
+
+pub use inkgraph_raster::Raster;
 
 use crate::error::{LayersError, Result};
 use crate::real::Real;
 
-/// An interleaved raster with `C` channels per pixel, row-major.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Raster<T, const C: usize> {
+/// Channels of a frame (RGB).
+pub const RGB: usize = 3;
+/// Channels of a Porter-Duff layer (paint RGB, alpha).
+pub const RGBA: usize = 4;
+/// Channels of a Kubelka-Munk layering or mixing layer.
+pub const KM: usize = 6;
+
+/// Wraps a buffer of `channels` values per pixel; `input` names it in errors. Fails on
+/// zero size or wrong length.
+pub fn raster_from_vec<T: Real>(
+    input: &str,
     width: usize,
     height: usize,
+    channels: usize,
     data: Vec<T>,
-}
-
-/// An RGB frame (channels in `[0, 1]`).
-pub type RgbImage<T = f32> = Raster<T, 3>;
-/// A Porter-Duff layer: straight paint colour `p` (RGB) and alpha, per pixel.
-pub type RgbaLayer<T = f32> = Raster<T, 4>;
-/// A Kubelka-Munk layering layer: `[R_r, R_g, R_b, T_r, T_g, T_b]` per pixel.
-pub type KmLayer<T = f32> = Raster<T, 6>;
-/// A Kubelka-Munk mixing layer (thesis App. C): `[ΔK_r, ΔK_g, ΔK_b, ΔS_r, ΔS_g, ΔS_b]` per
-/// pixel, added to the running absorption and scattering ([`crate::km_mix`]).
-pub type MixLayer<T = f32> = Raster<T, 6>;
-
-impl<T: Real, const C: usize> Raster<T, C> {
-    /// Wraps a buffer; `input` names it in errors. Fails on zero size or wrong length.
-    pub fn from_vec(input: &str, width: usize, height: usize, data: Vec<T>) -> Result<Self> {
-        if width == 0 || height == 0 {
-            return Err(LayersError::Empty {
-                input: input.to_string(),
-                width,
-                height,
-            });
-        }
-        let expected = width.checked_mul(height).and_then(|n| n.checked_mul(C));
-        if expected != Some(data.len()) {
-            return Err(LayersError::BadLength {
-                input: input.to_string(),
-                expected: expected.unwrap_or(usize::MAX),
-                found: data.len(),
-                width,
-                height,
-                channels: C,
-            });
-        }
-        Ok(Self {
+) -> Result<Raster<T>> {
+    if width == 0 || height == 0 {
+        return Err(LayersError::Empty {
+            input: input.to_string(),
             width,
             height,
-            data,
-        })
+        });
     }
+    let expected = width
+        .checked_mul(height)
+        .and_then(|n| n.checked_mul(channels));
+    if expected != Some(data.len()) {
+        return Err(LayersError::BadLength {
+            input: input.to_string(),
+            expected: expected.unwrap_or(usize::MAX),
+            found: data.len(),
+            width,
+            height,
+            channels,
+        });
+    }
+    Ok(Raster {
+        width,
+        height,
+        channels,
+        data,
+    })
+}
 
-    /// A raster filled with one pixel value. Fails on zero size.
-    pub fn filled(width: usize, height: usize, px: [T; C]) -> Result<Self> {
-        let n = width.checked_mul(height).unwrap_or(0);
-        let mut data = Vec::with_capacity(n * C);
-        for _ in 0..n {
-            data.extend_from_slice(&px);
-        }
-        Self::from_vec("filled raster", width, height, data)
+/// A raster filled with one pixel value (its length is the channel count). Fails on
+/// zero size.
+pub fn filled_raster<T: Real>(width: usize, height: usize, px: &[T]) -> Result<Raster<T>> {
+    let n = width.checked_mul(height).unwrap_or(0);
+    let mut data = Vec::with_capacity(n * px.len());
+    for _ in 0..n {
+        data.extend_from_slice(px);
     }
+    raster_from_vec("filled raster", width, height, px.len(), data)
+}
 
-    /// Width in pixels.
-    pub fn width(&self) -> usize {
-        self.width
+/// Fails unless `r` (named `input`) has `want` channels and a consistent buffer.
+pub fn check_channels<T>(r: &Raster<T>, input: &str, want: usize) -> Result<()> {
+    if r.channels != want {
+        return Err(LayersError::Channels {
+            input: input.to_string(),
+            expected: want,
+            found: r.channels,
+        });
     }
-    /// Height in pixels.
-    pub fn height(&self) -> usize {
-        self.height
+    if r.data.len() != r.width * r.height * want {
+        return Err(LayersError::BadLength {
+            input: input.to_string(),
+            expected: r.width * r.height * want,
+            found: r.data.len(),
+            width: r.width,
+            height: r.height,
+            channels: want,
+        });
     }
-    /// Number of pixels.
-    pub fn len_pixels(&self) -> usize {
-        self.width * self.height
-    }
-    /// The interleaved buffer.
-    pub fn data(&self) -> &[T] {
-        &self.data
-    }
-    /// The interleaved buffer, mutable.
-    pub fn data_mut(&mut self) -> &mut [T] {
-        &mut self.data
-    }
-    /// Consumes into the buffer.
-    pub fn into_vec(self) -> Vec<T> {
-        self.data
-    }
-    /// Pixel `(x, y)`; panics when out of bounds (use [`Raster::get`] for a checked read).
-    pub fn pixel(&self, x: usize, y: usize) -> [T; C] {
-        let i = (y * self.width + x) * C;
-        let mut out = [T::ZERO; C];
-        out.copy_from_slice(&self.data[i..i + C]);
-        out
-    }
-    /// Checked pixel read.
-    pub fn get(&self, x: usize, y: usize) -> Result<[T; C]> {
-        if x >= self.width {
-            return Err(LayersError::OutOfBounds {
-                what: "pixel x",
-                index: x,
-                len: self.width,
-            });
+    Ok(())
+}
+
+/// Fails unless `r` (named `input`) has the size of `other` (named `other_name`).
+pub fn check_same_size<T, U>(
+    r: &Raster<T>,
+    input: &str,
+    other: &Raster<U>,
+    other_name: &str,
+) -> Result<()> {
+    check_size(
+        input,
+        r.width,
+        r.height,
+        other_name,
+        other.width,
+        other.height,
+    )
+}
+
+/// Fails on the first NaN/infinite value.
+pub fn check_finite<T: Real>(r: &Raster<T>, input: &str) -> Result<()> {
+    check_values(r, input, false)
+}
+
+/// Fails on the first NaN/infinite value or a value outside `[0, 1]`.
+pub fn check_unit<T: Real>(r: &Raster<T>, input: &str) -> Result<()> {
+    check_values(r, input, true)
+}
+
+fn check_values<T: Real>(r: &Raster<T>, input: &str, unit: bool) -> Result<()> {
+    use rayon::prelude::*;
+    // Fast, vectorisable parallel scan (NaN fails every comparison); locate only on failure.
+    let ok = |v: &T| {
+        if unit {
+            *v >= T::ZERO && *v <= T::ONE
+        } else {
+            v.is_finite()
         }
-        if y >= self.height {
-            return Err(LayersError::OutOfBounds {
-                what: "pixel y",
-                index: y,
-                len: self.height,
-            });
-        }
-        Ok(self.pixel(x, y))
+    };
+    let all_ok = r
+        .data
+        .par_chunks(1 << 14)
+        .map(|c| c.iter().fold(true, |acc, v| acc & ok(v)))
+        .reduce(|| true, |a, b| a & b);
+    if all_ok {
+        return Ok(());
     }
-    /// Writes pixel `(x, y)`; panics when out of bounds.
-    pub fn set_pixel(&mut self, x: usize, y: usize, px: [T; C]) {
-        let i = (y * self.width + x) * C;
-        self.data[i..i + C].copy_from_slice(&px);
-    }
-    /// Converts the scalar type (e.g. `f32` to `f64`).
-    pub fn convert<U: Real>(&self) -> Raster<U, C> {
-        Raster {
-            width: self.width,
-            height: self.height,
-            data: self.data.iter().map(|&v| U::from_f64(v.to_f64())).collect(),
-        }
-    }
-    /// Fails unless `other` has the same width and height.
-    pub fn check_same_size<const D: usize>(
-        &self,
-        input: &str,
-        other: &Raster<T, D>,
-        other_name: &str,
-    ) -> Result<()> {
-        check_size(
+    let bad = r
+        .data
+        .iter()
+        .position(|&v| !v.is_finite() || (unit && (v < T::ZERO || v > T::ONE)));
+    let Some(i) = bad else { return Ok(()) };
+    let v = r.data[i];
+    let c = r.channels.max(1);
+    let (p, channel) = (i / c, i % c);
+    let (x, y) = (p % r.width.max(1), p / r.width.max(1));
+    let input = input.to_string();
+    let value = v.to_f64();
+    Err(if !v.is_finite() {
+        LayersError::NonFinite {
             input,
-            self.width,
-            self.height,
-            other_name,
-            other.width,
-            other.height,
-        )
-    }
-    /// Fails on the first NaN/infinite value.
-    pub fn check_finite(&self, input: &str) -> Result<()> {
-        self.check_values(input, false)
-    }
-    /// Fails on the first NaN/infinite value or a value outside `[0, 1]`.
-    pub fn check_unit(&self, input: &str) -> Result<()> {
-        self.check_values(input, true)
-    }
-    fn check_values(&self, input: &str, unit: bool) -> Result<()> {
-        use rayon::prelude::*;
-        // Fast, vectorisable parallel scan (NaN fails every comparison); locate only on failure.
-        let ok = |v: &T| {
-            if unit {
-                *v >= T::ZERO && *v <= T::ONE
-            } else {
-                v.is_finite()
-            }
-        };
-        let all_ok = self
-            .data
-            .par_chunks(1 << 14)
-            .map(|c| c.iter().fold(true, |acc, v| acc & ok(v)))
-            .reduce(|| true, |a, b| a & b);
-        if all_ok {
-            return Ok(());
+            x,
+            y,
+            channel,
+            value,
         }
-        let bad = self
-            .data
-            .iter()
-            .position(|&v| !v.is_finite() || (unit && (v < T::ZERO || v > T::ONE)));
-        if let Some(i) = bad {
-            let v = self.data[i];
-            let (p, channel) = (i / C, i % C);
-            let (x, y) = (p % self.width, p / self.width);
-            let input = input.to_string();
-            let value = v.to_f64();
-            return Err(if !v.is_finite() {
-                LayersError::NonFinite {
-                    input,
-                    x,
-                    y,
-                    channel,
-                    value,
-                }
-            } else {
-                LayersError::OutOfRange {
-                    input,
-                    x,
-                    y,
-                    channel,
-                    value,
-                }
-            });
+    } else {
+        LayersError::OutOfRange {
+            input,
+            x,
+            y,
+            channel,
+            value,
         }
-        Ok(())
+    })
+}
+
+/// Rounds every value to the nearest multiple of `1/levels` (e.g. `levels = 255` for 8
+/// bit), clamping into `[0, 1]` first.
+pub fn quantized<T: Real>(r: &Raster<T>, levels: u32) -> Raster<T> {
+    let l = levels as f64;
+    r.map(|v| T::from_f64((v.to_f64().clamp(0.0, 1.0) * l).round() / l))
+}
+
+/// Largest absolute per-value difference of two rasters (`inf` when their shapes differ,
+/// NaN when a value is NaN: [`inkgraph_raster::max_abs_diff`]).
+pub fn max_abs_diff<T: Real>(a: &Raster<T>, b: &Raster<T>) -> f64 {
+    if a.size() != b.size() || a.channels != b.channels {
+        return f64::INFINITY;
     }
-    /// Rounds every value to the nearest multiple of `1/levels` (e.g. `levels = 255` for 8 bit),
-    /// clamping into `[0, 1]` first.
-    pub fn quantized(&self, levels: u32) -> Self {
-        let l = levels as f64;
-        Raster {
-            width: self.width,
-            height: self.height,
-            data: self
-                .data
-                .iter()
-                .map(|&v| T::from_f64((v.to_f64().clamp(0.0, 1.0) * l).round() / l))
-                .collect(),
-        }
-    }
-    /// Largest absolute per-value difference to `other` (same size assumed; `inf` otherwise).
-    pub fn max_abs_diff(&self, other: &Self) -> f64 {
-        if self.width != other.width || self.height != other.height {
-            return f64::INFINITY;
-        }
-        self.data
-            .iter()
-            .zip(&other.data)
-            .map(|(a, b)| (a.to_f64() - b.to_f64()).abs())
-            .fold(0.0, f64::max)
-    }
+    inkgraph_raster::max_abs_diff(&a.data, &b.data)
 }
 
 /// Fails unless the two sizes agree.
@@ -343,15 +301,17 @@ pub(crate) const ROWS_PER_CHUNK: usize = 8;
 
 /// Runs `f(before_px, after_px) -> out_px` over every pixel in parallel (row chunks).
 /// Sizes must already be checked equal.
+/// `out` must have `C` channels (checked by the caller).
 pub(crate) fn map_pair_into<T: Real, const C: usize, F>(
-    before: &RgbImage<T>,
-    after: &RgbImage<T>,
-    out: &mut Raster<T, C>,
+    before: &Raster<T>,
+    after: &Raster<T>,
+    out: &mut Raster<T>,
     f: F,
 ) where
     F: Fn([T; 3], [T; 3]) -> [T; C] + Sync,
 {
     use rayon::prelude::*;
+    debug_assert_eq!(out.channels, C);
     let w = before.width;
     let rows = ROWS_PER_CHUNK * w;
     out.data
@@ -370,15 +330,17 @@ pub(crate) fn map_pair_into<T: Real, const C: usize, F>(
         });
 }
 
-/// Runs `f(canvas_px, layer_px) -> new canvas_px` in place over every pixel in parallel.
+/// Runs `f(canvas_px, layer_px) -> new canvas_px` in place over every pixel in parallel;
+/// `layer` must have `C` channels (checked by the caller).
 pub(crate) fn apply_layer_in_place<T: Real, const C: usize, F>(
-    canvas: &mut RgbImage<T>,
-    layer: &Raster<T, C>,
+    canvas: &mut Raster<T>,
+    layer: &Raster<T>,
     f: F,
 ) where
     F: Fn([T; 3], &[T]) -> [T; 3] + Sync,
 {
     use rayon::prelude::*;
+    debug_assert_eq!(layer.channels, C);
     let rows = ROWS_PER_CHUNK * canvas.width;
     canvas
         .data
@@ -392,11 +354,13 @@ pub(crate) fn apply_layer_in_place<T: Real, const C: usize, F>(
         });
 }
 
-/// Validates a before/after frame pair: same size, finite, in `[0, 1]`.
-pub(crate) fn check_pair<T: Real>(before: &RgbImage<T>, after: &RgbImage<T>) -> Result<()> {
-    before.check_unit("before")?;
-    after.check_unit("after")?;
-    after.check_same_size("after", before, "before")
+/// Validates a before/after frame pair: RGB, same size, finite, in `[0, 1]`.
+pub(crate) fn check_pair<T: Real>(before: &Raster<T>, after: &Raster<T>) -> Result<()> {
+    check_channels(before, "before", RGB)?;
+    check_channels(after, "after", RGB)?;
+    check_unit(before, "before")?;
+    check_unit(after, "after")?;
+    check_same_size(after, "after", before, "before")
 }
 
 /// Prefixes the `input` of an error with a frame index, e.g. `before` -> `frame 7 (before)`.
@@ -411,6 +375,15 @@ pub(crate) fn at_frame(e: LayersError, frame: usize) -> LayersError {
             input: tag(input),
             width,
             height,
+        },
+        LayersError::Channels {
+            input,
+            expected,
+            found,
+        } => LayersError::Channels {
+            input: tag(input),
+            expected,
+            found,
         },
         LayersError::BadLength {
             input,

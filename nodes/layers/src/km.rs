@@ -19,7 +19,10 @@
 //! Unchanged pixels (`A = B`) give exactly the identity layer `R = 0, T = 1`.
 
 use crate::error::Result;
-use crate::image::{apply_layer_in_place, check_pair, map_pair_into, KmLayer, RgbImage};
+use crate::image::{
+    apply_layer_in_place, check_channels, check_finite, check_pair, check_same_size, map_pair_into,
+    raster_from_vec, Raster, KM, RGB,
+};
 use crate::real::Real;
 
 /// Kubelka-Munk layering of `(R, T)` over backing reflectance `b` for one channel:
@@ -46,17 +49,19 @@ pub fn km_over_pixel<T: Real>(before: [T; 3], layer: &[T]) -> [T; 3] {
 }
 
 /// Composites a Kubelka-Munk layer over `before` (Tan et al. 2015, §4).
-pub fn composite_km<T: Real>(before: &RgbImage<T>, layer: &KmLayer<T>) -> Result<RgbImage<T>> {
+pub fn composite_km<T: Real>(before: &Raster<T>, layer: &Raster<T>) -> Result<Raster<T>> {
     let mut out = before.clone();
     composite_km_in_place(&mut out, layer)?;
     Ok(out)
 }
 
 /// In-place [`composite_km`].
-pub fn composite_km_in_place<T: Real>(canvas: &mut RgbImage<T>, layer: &KmLayer<T>) -> Result<()> {
-    layer.check_same_size("layer", canvas, "canvas")?;
-    layer.check_finite("layer")?;
-    apply_layer_in_place(canvas, layer, km_over_pixel);
+pub fn composite_km_in_place<T: Real>(canvas: &mut Raster<T>, layer: &Raster<T>) -> Result<()> {
+    check_channels(canvas, "canvas", RGB)?;
+    check_channels(layer, "layer", KM)?;
+    check_same_size(layer, "layer", canvas, "canvas")?;
+    check_finite(layer, "layer")?;
+    apply_layer_in_place::<_, KM, _>(canvas, layer, km_over_pixel);
     Ok(())
 }
 
@@ -91,12 +96,13 @@ pub fn km_max_transmittance_pixel<T: Real>(before: [T; 3], after: [T; 3]) -> [T;
 
 /// Kubelka-Munk layering decomposition of a frame pair with the maximum-transmittance closed
 /// form (Tan et al. 2015, §4; module docs).
-pub fn km_decompose<T: Real>(before: &RgbImage<T>, after: &RgbImage<T>) -> Result<KmLayer<T>> {
-    let mut out = KmLayer::from_vec(
+pub fn km_decompose<T: Real>(before: &Raster<T>, after: &Raster<T>) -> Result<Raster<T>> {
+    let mut out = raster_from_vec(
         "layer",
-        before.width(),
-        before.height(),
-        vec![T::ZERO; before.len_pixels() * 6],
+        before.width,
+        before.height,
+        KM,
+        vec![T::ZERO; before.pixels() * KM],
     )?;
     km_decompose_into(before, after, &mut out)?;
     Ok(out)
@@ -104,12 +110,13 @@ pub fn km_decompose<T: Real>(before: &RgbImage<T>, after: &RgbImage<T>) -> Resul
 
 /// [`km_decompose`] writing into a caller-owned layer (no allocation).
 pub fn km_decompose_into<T: Real>(
-    before: &RgbImage<T>,
-    after: &RgbImage<T>,
-    out: &mut KmLayer<T>,
+    before: &Raster<T>,
+    after: &Raster<T>,
+    out: &mut Raster<T>,
 ) -> Result<()> {
     check_pair(before, after)?;
-    out.check_same_size("out", before, "before")?;
+    check_channels(out, "out", KM)?;
+    check_same_size(out, "out", before, "before")?;
     map_pair_into(before, after, out, km_max_transmittance_pixel);
     Ok(())
 }

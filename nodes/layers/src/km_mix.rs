@@ -34,7 +34,9 @@
 use rayon::prelude::*;
 
 use crate::error::{check_param, Result};
-use crate::image::{MixLayer, RgbImage, ROWS_PER_CHUNK};
+use crate::image::{
+    check_channels, check_unit, filled_raster, raster_from_vec, Raster, KM, RGB, ROWS_PER_CHUNK,
+};
 use crate::real::Real;
 
 /// Values per mixing-layer pixel: `ΔK` (RGB) then `ΔS` (RGB).
@@ -148,13 +150,14 @@ pub struct KmMixState {
 
 impl KmMixState {
     /// The state of the first frame (module docs); values must be finite, in `[0, 1]`.
-    pub fn from_first_frame<T: Real>(first: &RgbImage<T>) -> Result<Self> {
-        first.check_unit("frame 0")?;
-        let mut ks = vec![0.0; first.len_pixels() * MIX_CHANNELS];
-        state_rows(first.data(), &mut ks);
+    pub fn from_first_frame<T: Real>(first: &Raster<T>) -> Result<Self> {
+        check_channels(first, "frame 0", RGB)?;
+        check_unit(first, "frame 0")?;
+        let mut ks = vec![0.0; first.pixels() * MIX_CHANNELS];
+        state_rows(&first.data, &mut ks);
         Ok(KmMixState {
-            width: first.width(),
-            height: first.height(),
+            width: first.width,
+            height: first.height,
             ks,
         })
     }
@@ -165,10 +168,10 @@ impl KmMixState {
     }
 
     /// The reflectance image of the current state.
-    pub fn reflectance<T: Real>(&self) -> RgbImage<T> {
+    pub fn reflectance<T: Real>(&self) -> Raster<T> {
         let mut d = vec![T::ZERO; self.width * self.height * 3];
         reflectance_rows(&self.ks, &mut d);
-        RgbImage::from_vec("mixing state", self.width, self.height, d)
+        raster_from_vec("mixing state", self.width, self.height, RGB, d)
             .expect("state has a valid size")
     }
 
@@ -177,29 +180,31 @@ impl KmMixState {
     /// no exact solution ([`MixStep::Clamped`]).
     pub fn push<T: Real>(
         &mut self,
-        after: &RgbImage<T>,
+        after: &Raster<T>,
         params: &KmMixParams,
-        out: &mut MixLayer<f32>,
+        out: &mut Raster,
     ) -> Result<usize> {
         check_param("reflectance_floor", params.reflectance_floor, 0.0, 0.25)?;
-        after.check_unit("after")?;
+        check_channels(after, "after", RGB)?;
+        check_channels(out, "out", KM)?;
+        check_unit(after, "after")?;
         let w = self.width;
         crate::image::check_size(
             "after",
-            after.width(),
-            after.height(),
+            after.width,
+            after.height,
             "frame 0",
             w,
             self.height,
         )?;
-        crate::image::check_size("out", out.width(), out.height(), "frame 0", w, self.height)?;
+        crate::image::check_size("out", out.width, out.height, "frame 0", w, self.height)?;
         let eps = params.reflectance_floor;
         let chunk = ROWS_PER_CHUNK * w;
         let clamped: usize = self
             .ks
             .par_chunks_mut(chunk * MIX_CHANNELS)
-            .zip(out.data_mut().par_chunks_mut(chunk * MIX_CHANNELS))
-            .zip(after.data().par_chunks(chunk * 3))
+            .zip(out.data.par_chunks_mut(chunk * MIX_CHANNELS))
+            .zip(after.data.par_chunks(chunk * 3))
             .map(|((ks, o), a)| {
                 let mut n = 0;
                 for ((st, lo), px) in ks
@@ -256,9 +261,9 @@ pub(crate) fn add_pixel(state: &mut [f64], vals: &[f32]) {
 /// Mixing decomposition of a whole video held in memory: the state of frame 0, then one
 /// layer per frame. Returns the layers and the clamped-sample count (module docs).
 pub fn km_mix_decompose<T: Real>(
-    frames: &[RgbImage<T>],
+    frames: &[Raster<T>],
     params: &KmMixParams,
-) -> Result<(Vec<MixLayer<f32>>, usize)> {
+) -> Result<(Vec<Raster>, usize)> {
     let Some(first) = frames.first() else {
         return Ok((Vec::new(), 0));
     };
@@ -266,7 +271,7 @@ pub fn km_mix_decompose<T: Real>(
     let mut layers = Vec::with_capacity(frames.len().saturating_sub(1));
     let mut clamped = 0;
     for (k, f) in frames.iter().enumerate().skip(1) {
-        let mut l = MixLayer::<f32>::filled(f.width(), f.height(), [0.0; 6])?;
+        let mut l = filled_raster(f.width, f.height, &[0.0f32; KM])?;
         clamped += st
             .push(f, params, &mut l)
             .map_err(|e| crate::image::at_frame(e, k))?;

@@ -15,7 +15,8 @@
 //! - [`select`]: temporal value picking, interval selection, scribble clustering (§5);
 //! - [`volume`]: x–t slices of the spatio-temporal volume.
 //!
-//! Frames are interleaved RGB in `[0, 1]` ([`RgbImage`]); every kernel is generic over
+//! Frames are interleaved RGB in `[0, 1]` (3-channel [`Raster`]s, the kernel crates' one image
+//! type); every kernel is generic over
 //! `f32`/`f64` ([`Real`]). Per-pixel work runs on rayon in fixed row chunks, and every
 //! reduction is order-fixed, so results are identical at any thread count.
 
@@ -46,7 +47,10 @@ pub use edits::{
     clone_layer, erase, gradient_by_time, hue_shift, move_layer, recolor, GradientStop, TimeRange,
 };
 pub use error::{LayersError, Result};
-pub use image::{KmLayer, Mask, MixLayer, Raster, RgbImage, RgbaLayer};
+pub use image::{
+    check_channels, check_finite, check_unit, filled_raster, max_abs_diff, quantized,
+    raster_from_vec, Mask, Raster, KM, RGB, RGBA,
+};
 pub use km::{composite_km, km_decompose, km_decompose_into};
 pub use km_mix::{km_mix_decompose, KmMixParams, KmMixState, MixStep};
 pub use pd::{composite_over, small_alpha, small_alpha_into, SmallAlphaParams};

@@ -5,7 +5,10 @@
 //! compositing it over a `before` colour `B` gives `after = α p + (1 − α) B`.
 
 use crate::error::{check_param, Result};
-use crate::image::{apply_layer_in_place, check_pair, map_pair_into, RgbImage, RgbaLayer};
+use crate::image::{
+    apply_layer_in_place, check_channels, check_finite, check_pair, check_same_size, map_pair_into,
+    raster_from_vec, Raster, RGB, RGBA,
+};
 use crate::real::Real;
 
 /// Porter-Duff "over" of one layer pixel `[p_r, p_g, p_b, α]` onto `before`:
@@ -22,20 +25,19 @@ pub fn over_pixel<T: Real>(before: [T; 3], layer: &[T]) -> [T; 3] {
 }
 
 /// Composites a Porter-Duff layer over `before` (Tan et al. 2015, §4).
-pub fn composite_over<T: Real>(before: &RgbImage<T>, layer: &RgbaLayer<T>) -> Result<RgbImage<T>> {
+pub fn composite_over<T: Real>(before: &Raster<T>, layer: &Raster<T>) -> Result<Raster<T>> {
     let mut out = before.clone();
     composite_over_in_place(&mut out, layer)?;
     Ok(out)
 }
 
 /// In-place [`composite_over`]: `canvas ← layer over canvas`.
-pub fn composite_over_in_place<T: Real>(
-    canvas: &mut RgbImage<T>,
-    layer: &RgbaLayer<T>,
-) -> Result<()> {
-    layer.check_same_size("layer", canvas, "canvas")?;
-    layer.check_finite("layer")?;
-    apply_layer_in_place(canvas, layer, over_pixel);
+pub fn composite_over_in_place<T: Real>(canvas: &mut Raster<T>, layer: &Raster<T>) -> Result<()> {
+    check_channels(canvas, "canvas", RGB)?;
+    check_channels(layer, "layer", RGBA)?;
+    check_same_size(layer, "layer", canvas, "canvas")?;
+    check_finite(layer, "layer")?;
+    apply_layer_in_place::<_, RGBA, _>(canvas, layer, over_pixel);
     Ok(())
 }
 
@@ -100,15 +102,16 @@ impl Default for SmallAlphaParams {
 /// SMALL-ALPHA decomposition of a frame pair into one Porter-Duff layer
 /// (Tan et al. 2015, §4, "SMALL-ALPHA"); see [`small_alpha_pixel`].
 pub fn small_alpha<T: Real>(
-    before: &RgbImage<T>,
-    after: &RgbImage<T>,
+    before: &Raster<T>,
+    after: &Raster<T>,
     params: &SmallAlphaParams,
-) -> Result<RgbaLayer<T>> {
-    let mut out = RgbaLayer::from_vec(
+) -> Result<Raster<T>> {
+    let mut out = raster_from_vec(
         "layer",
-        before.width(),
-        before.height(),
-        vec![T::ZERO; before.len_pixels() * 4],
+        before.width,
+        before.height,
+        RGBA,
+        vec![T::ZERO; before.pixels() * RGBA],
     )?;
     small_alpha_into(before, after, params, &mut out)?;
     Ok(out)
@@ -116,14 +119,15 @@ pub fn small_alpha<T: Real>(
 
 /// [`small_alpha`] writing into a caller-owned layer of the same size (no allocation).
 pub fn small_alpha_into<T: Real>(
-    before: &RgbImage<T>,
-    after: &RgbImage<T>,
+    before: &Raster<T>,
+    after: &Raster<T>,
     params: &SmallAlphaParams,
-    out: &mut RgbaLayer<T>,
+    out: &mut Raster<T>,
 ) -> Result<()> {
     check_param("change_threshold", params.change_threshold, 0.0, f64::MAX)?;
     check_pair(before, after)?;
-    out.check_same_size("out", before, "before")?;
+    check_channels(out, "out", RGBA)?;
+    check_same_size(out, "out", before, "before")?;
     let thr2 = T::from_f64(params.change_threshold * params.change_threshold);
     let use_thr = params.change_threshold > 0.0;
     map_pair_into(before, after, out, |b, a| {

@@ -1,17 +1,15 @@
 //! A minimal floating-point abstraction so every kernel exists in `f32` (throughput)
 //! and `f64` (accuracy tests to 1e-9) without duplicating code.
 
-use std::fmt::Debug;
+pub use inkgraph_raster::Element;
 use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub, SubAssign};
 
 /// Floating-point scalar used by the kernels (`f32` or `f64`).
+///
+/// It extends the raster crate's [`Element`] (conversions to and from `f64`,
+/// finiteness) with arithmetic.
 pub trait Real:
-    Copy
-    + Send
-    + Sync
-    + Debug
-    + Default
-    + PartialOrd
+    Element
     + Add<Output = Self>
     + Sub<Output = Self>
     + Mul<Output = Self>
@@ -19,16 +17,11 @@ pub trait Real:
     + Neg<Output = Self>
     + AddAssign
     + SubAssign
-    + 'static
 {
     /// 0.
     const ZERO: Self;
     /// 1.
     const ONE: Self;
-    /// Converts from `f64` (rounding for `f32`).
-    fn from_f64(v: f64) -> Self;
-    /// Converts to `f64` (exact).
-    fn to_f64(self) -> f64;
     /// Converts from `f32` (exact).
     fn from_f32(v: f32) -> Self;
     /// Converts to `f32` (rounding for `f64`).
@@ -41,8 +34,6 @@ pub trait Real:
     fn min(self, o: Self) -> Self;
     /// Maximum (IEEE `max`).
     fn max(self, o: Self) -> Self;
-    /// True when neither NaN nor infinite.
-    fn is_finite(self) -> bool;
     /// Clamps into `[0, 1]`.
     #[inline]
     fn clamp01(self) -> Self {
@@ -55,14 +46,6 @@ macro_rules! impl_real {
         impl Real for $t {
             const ZERO: Self = 0.0;
             const ONE: Self = 1.0;
-            #[inline]
-            fn from_f64(v: f64) -> Self {
-                v as $t
-            }
-            #[inline]
-            fn to_f64(self) -> f64 {
-                self as f64
-            }
             #[inline]
             fn from_f32(v: f32) -> Self {
                 v as $t
@@ -86,10 +69,6 @@ macro_rules! impl_real {
             #[inline]
             fn max(self, o: Self) -> Self {
                 <$t>::max(self, o)
-            }
-            #[inline]
-            fn is_finite(self) -> bool {
-                <$t>::is_finite(self)
             }
         }
     };

@@ -15,7 +15,7 @@
 //! length, then the non-empty pixels' values as `f32`.
 
 use crate::error::{LayersError, Result};
-use crate::image::{check_size, Raster};
+use crate::image::{check_channels, check_finite, check_size, raster_from_vec, Raster, KM, RGBA};
 use crate::real::Real;
 
 /// How a layer's pixels combine with the canvas below.
@@ -402,9 +402,9 @@ impl LayerStack {
         })
     }
 
-    /// Encodes a dense layer (`C` must equal the model's channel count) and appends it.
+    /// Encodes a dense layer (its channel count must be the model's) and appends it.
     /// Values are stored as `f32`; identity pixels are dropped (module docs).
-    pub fn push<T: Real, const C: usize>(&mut self, layer: &Raster<T, C>, time: f64) -> Result<()> {
+    pub fn push<T: Real>(&mut self, layer: &Raster<T>, time: f64) -> Result<()> {
         let s = self.encode(layer, time)?;
         self.layers.push(s);
         Ok(())
@@ -429,26 +429,24 @@ impl LayerStack {
     }
 
     /// Encodes a dense layer into a [`StoredLayer`] without appending it.
-    pub fn encode<T: Real, const C: usize>(
-        &self,
-        layer: &Raster<T, C>,
-        time: f64,
-    ) -> Result<StoredLayer> {
+    pub fn encode<T: Real>(&self, layer: &Raster<T>, time: f64) -> Result<StoredLayer> {
         let input = format!("layer {}", self.layers.len());
-        if C != self.model.channels() {
+        if layer.channels != self.model.channels() {
             return Err(LayersError::ModelMismatch {
                 input,
                 expected: self.model.name(),
-                found: match C {
+                found: match layer.channels {
                     6 => "Kubelka-Munk",
-                    _ => "4-channel",
+                    4 => "4-channel",
+                    _ => "other channel count",
                 },
             });
         }
+        check_channels(layer, &input, layer.channels)?;
         check_size(
             &input,
-            layer.width(),
-            layer.height(),
+            layer.width,
+            layer.height,
             "canvas",
             self.width,
             self.height,
@@ -460,12 +458,26 @@ impl LayerStack {
                 reason: "must be finite".into(),
             });
         }
+        match layer.channels {
+            RGBA => self.encode_rows::<T, RGBA>(layer, time, &input),
+            _ => self.encode_rows::<T, KM>(layer, time, &input),
+        }
+    }
+
+    /// [`LayerStack::encode`] after its checks, over `C`-channel pixels (`C` is the
+    /// model's channel count, so the per-pixel loop runs over fixed-size arrays).
+    fn encode_rows<T: Real, const C: usize>(
+        &self,
+        layer: &Raster<T>,
+        time: f64,
+        input: &str,
+    ) -> Result<StoredLayer> {
         use rayon::prelude::*;
         let w = self.width;
         let model = self.model;
         // One pass: finiteness check and RLE building per row chunk, merged in order.
         let parts: Vec<(Builder, bool)> = layer
-            .data()
+            .data
             .par_chunks(crate::image::ROWS_PER_CHUNK * w * C)
             .enumerate()
             .map(|(ci, chunk)| {
@@ -487,7 +499,7 @@ impl LayerStack {
             })
             .collect();
         if parts.iter().any(|p| !p.1) {
-            layer.check_finite(&input)?;
+            check_finite(layer, input)?;
         }
         let parts = parts.into_iter().map(|p| p.0);
         let mut b = Builder::new(C);
@@ -498,29 +510,23 @@ impl LayerStack {
     }
 
     /// Decodes layer `index` to a dense raster (identity at empty pixels).
-    pub fn dense_layer<T: Real, const C: usize>(&self, index: usize) -> Result<Raster<T, C>> {
+    pub fn dense_layer<T: Real>(&self, index: usize) -> Result<Raster<T>> {
         let l = self.layer(index)?;
-        if C != self.model.channels() {
-            return Err(LayersError::ModelMismatch {
-                input: format!("layer {index}"),
-                expected: self.model.name(),
-                found: "other channel count",
-            });
-        }
+        let c = self.model.channels();
         let id = self.model.identity();
-        let mut data = Vec::with_capacity(self.width * self.height * C);
+        let mut data = Vec::with_capacity(self.width * self.height * c);
         for _ in 0..self.width * self.height {
             data.extend(id.iter().map(|&v| T::from_f32(v)));
         }
         for y in l.bbox.y0..l.bbox.y0 + l.bbox.height {
-            for (x, vals) in l.row(y, C) {
-                let s = (y * self.width + x) * C;
+            for (x, vals) in l.row(y, c) {
+                let s = (y * self.width + x) * c;
                 for (d, &v) in data[s..s + vals.len()].iter_mut().zip(vals) {
                     *d = T::from_f32(v);
                 }
             }
         }
-        Raster::from_vec("decoded layer", self.width, self.height, data)
+        raster_from_vec("decoded layer", self.width, self.height, c, data)
     }
 
     /// Size of [`LayerStack::to_bytes`] in bytes.

@@ -3,19 +3,21 @@
 
 use crate::composite::RowBand;
 use crate::error::{LayersError, Result};
-use crate::image::{at_frame, check_size, RgbImage};
+use crate::image::{
+    at_frame, check_channels, check_finite, check_size, raster_from_vec, Raster, RGB,
+};
 use crate::real::Real;
 use crate::store::LayerStack;
 
 /// The x–t slice of a frame sequence at image row `row`: output row `t` is row `row` of
 /// frame `t` (time runs down the vertical axis). Size `width × frames.len()`.
-pub fn xt_slice_from_frames<T: Real>(frames: &[RgbImage<T>], row: usize) -> Result<RgbImage<T>> {
+pub fn xt_slice_from_frames<T: Real>(frames: &[Raster<T>], row: usize) -> Result<Raster<T>> {
     let first = frames.first().ok_or_else(|| LayersError::Empty {
         input: "frames".into(),
         width: 0,
         height: 0,
     })?;
-    let (w, h) = (first.width(), first.height());
+    let (w, h) = (first.width, first.height);
     if row >= h {
         return Err(LayersError::OutOfBounds {
             what: "row",
@@ -25,10 +27,12 @@ pub fn xt_slice_from_frames<T: Real>(frames: &[RgbImage<T>], row: usize) -> Resu
     }
     let mut data = Vec::with_capacity(w * 3 * frames.len());
     for (i, f) in frames.iter().enumerate() {
-        check_size("frame", f.width(), f.height(), "frame 0", w, h).map_err(|e| at_frame(e, i))?;
-        data.extend_from_slice(&f.data()[row * w * 3..(row + 1) * w * 3]);
+        check_channels(f, "frame", RGB)
+            .and_then(|_| check_size("frame", f.width, f.height, "frame 0", w, h))
+            .map_err(|e| at_frame(e, i))?;
+        data.extend_from_slice(&f.data[row * w * 3..(row + 1) * w * 3]);
     }
-    RgbImage::from_vec("x-t slice", w, frames.len(), data)
+    raster_from_vec("x-t slice", w, frames.len(), RGB, data)
 }
 
 /// The x–t slice reconstructed from a layer stack at image row `row`: output row 0 is the
@@ -36,18 +40,19 @@ pub fn xt_slice_from_frames<T: Real>(frames: &[RgbImage<T>], row: usize) -> Resu
 /// §5 replay). Size `width × (len + 1)`. Only that row is composited, so this is cheap.
 pub fn xt_slice_from_layers<T: Real>(
     stack: &LayerStack,
-    base: &RgbImage<T>,
+    base: &Raster<T>,
     row: usize,
-) -> Result<RgbImage<T>> {
+) -> Result<Raster<T>> {
     check_size(
         "base",
-        base.width(),
-        base.height(),
+        base.width,
+        base.height,
         "layer stack",
         stack.width(),
         stack.height(),
     )?;
-    base.check_finite("base")?;
+    check_channels(base, "base", RGB)?;
+    check_finite(base, "base")?;
     let w = stack.width();
     if row >= stack.height() {
         return Err(LayersError::OutOfBounds {
@@ -56,7 +61,7 @@ pub fn xt_slice_from_layers<T: Real>(
             len: stack.height(),
         });
     }
-    let mut cur = base.data()[row * w * 3..(row + 1) * w * 3].to_vec();
+    let mut cur = base.data[row * w * 3..(row + 1) * w * 3].to_vec();
     let mut data = Vec::with_capacity(w * 3 * (stack.len() + 1));
     data.extend_from_slice(&cur);
     let mut band = RowBand::new(stack.model(), w, row, &mut cur);
@@ -64,5 +69,5 @@ pub fn xt_slice_from_layers<T: Real>(
         band.apply_row(l, row);
         band.snapshot(&mut data);
     }
-    RgbImage::from_vec("x-t slice", w, stack.len() + 1, data)
+    raster_from_vec("x-t slice", w, stack.len() + 1, RGB, data)
 }

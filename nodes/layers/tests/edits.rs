@@ -41,7 +41,7 @@ fn strokes() -> Vec<PdStroke> {
 }
 
 /// Decomposes the generated video exactly (CLOSEST-PAINT without quantization).
-fn decomposed() -> (Vec<RgbImage<f32>>, LayerStack) {
+fn decomposed() -> (Vec<Raster>, LayerStack) {
     let frames = to_f32(&pd_video(&canvas(W, H), &strokes()));
     let p = ClosestPaintParams {
         quantization_step: 0.0,
@@ -54,12 +54,12 @@ fn decomposed() -> (Vec<RgbImage<f32>>, LayerStack) {
     (frames, d.stack)
 }
 
-fn replay(stack: &LayerStack, base: &RgbImage<f32>) -> RgbImage<f32> {
+fn replay(stack: &LayerStack, base: &Raster) -> Raster {
     composite_range(stack, base, 0..stack.len()).unwrap()
 }
 
-fn truth(s: &[PdStroke]) -> RgbImage<f32> {
-    pd_video(&canvas(W, H), s).pop().unwrap().convert()
+fn truth(s: &[PdStroke]) -> Raster {
+    pd_video(&canvas(W, H), s).pop().unwrap().map(|v| v as f32)
 }
 
 #[test]
@@ -70,7 +70,7 @@ fn recolor_time_range_matches_regenerated_video() {
     let mut s = strokes();
     s[1].paint = [0.3, 0.8, 0.9];
     s[2].paint = [0.3, 0.8, 0.9];
-    let err = replay(&st, &frames[0]).max_abs_diff(&truth(&s));
+    let err = max_abs_diff(&replay(&st, &frames[0]), &truth(&s));
     assert!(err < TOL, "{err}");
 }
 
@@ -114,7 +114,7 @@ fn hue_shift_matches_regenerated_video() {
         let p = rotate_hue([q[0] as f32, q[1] as f32, q[2] as f32], 90.0);
         sk.paint = [p[0] as f64, p[1] as f64, p[2] as f64];
     }
-    let err = replay(&st, &frames[0]).max_abs_diff(&truth(&s));
+    let err = max_abs_diff(&replay(&st, &frames[0]), &truth(&s));
     assert!(err < TOL, "{err}");
 }
 
@@ -137,7 +137,7 @@ fn gradient_by_time_matches_regenerated_video() {
         let u = k as f64 / 5.0;
         st.paint = [1.0 - u, 0.0, u];
     }
-    let err = replay(&st, &frames[0]).max_abs_diff(&truth(&s));
+    let err = max_abs_diff(&replay(&st, &frames[0]), &truth(&s));
     assert!(err < TOL, "{err}");
     let c = gradient_colour(&stops, 0.25);
     assert!((c[0] - 0.75).abs() < 1e-6 && (c[2] - 0.25).abs() < 1e-6);
@@ -152,7 +152,7 @@ fn temporal_eraser_equals_video_without_the_stroke() {
     assert_eq!(st.layer(2).unwrap().pixel_count(), 0);
     let mut s = strokes();
     s.remove(2);
-    let err = replay(&st, &frames[0]).max_abs_diff(&truth(&s));
+    let err = max_abs_diff(&replay(&st, &frames[0]), &truth(&s));
     assert!(err < TOL, "{err}");
     // Erasing inside a mask: the left half of stroke 0 disappears.
     let (frames, mut st) = decomposed();
@@ -169,7 +169,7 @@ fn temporal_eraser_equals_video_without_the_stroke() {
             s[0].mask[y * W + x] = 0.0;
         }
     }
-    let err = replay(&st, &frames[0]).max_abs_diff(&truth(&s));
+    let err = max_abs_diff(&replay(&st, &frames[0]), &truth(&s));
     assert!(err < TOL, "{err}");
     let small = Mask::filled(W - 1, H, true).unwrap();
     assert!(erase(&mut st, TimeRange::new(0.0, 1.0), &small).is_err());
@@ -182,7 +182,7 @@ fn move_and_clone_in_time_match_reordered_video() {
     let mut s = strokes();
     let top = s.remove(4);
     s.insert(0, top);
-    let err = replay(&st, &frames[0]).max_abs_diff(&truth(&s));
+    let err = max_abs_diff(&replay(&st, &frames[0]), &truth(&s));
     assert!(err < TOL, "{err}");
     assert_eq!(st.layer(0).unwrap().time(), -1.0);
 
@@ -190,7 +190,7 @@ fn move_and_clone_in_time_match_reordered_video() {
     clone_layer(&mut st, 0, 5, Some(5.0)).unwrap();
     let mut s = strokes();
     s.push(s[0].clone());
-    let err = replay(&st, &frames[0]).max_abs_diff(&truth(&s));
+    let err = max_abs_diff(&replay(&st, &frames[0]), &truth(&s));
     assert!(err < TOL, "{err}");
     assert!(move_layer(&mut st, 9, 0, None).is_err());
     assert!(clone_layer(&mut st, 0, 99, None).is_err());
@@ -211,5 +211,5 @@ fn recolor_on_km_layers_is_reported_unsupported() {
         &Mask::filled(W, H, true).unwrap(),
     )
     .unwrap();
-    assert!(replay(&st, &frames[0]).max_abs_diff(&frames[0]) == 0.0);
+    assert!(max_abs_diff(&replay(&st, &frames[0]), &frames[0]) == 0.0);
 }

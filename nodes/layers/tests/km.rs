@@ -135,14 +135,14 @@ fn km_video_recomposites_f64_and_8bit() {
     let mut canvas64 = frames[0].clone();
     for k in 0..frames.len() - 1 {
         let l = km_decompose(&frames[k], &frames[k + 1]).unwrap();
-        for px in l.data().chunks_exact(6) {
+        for px in l.data.chunks_exact(6) {
             for c in 0..3 {
                 assert!(px[c] >= 0.0 && px[c + 3] >= 0.0 && px[c] + px[c + 3] <= 1.0 + 1e-12);
             }
         }
         canvas64 = composite_km(&canvas64, &l).unwrap();
         assert!(
-            canvas64.max_abs_diff(&frames[k + 1]) < 1e-9,
+            max_abs_diff(&canvas64, &frames[k + 1]) < 1e-9,
             "frame {}",
             k + 1
         );
@@ -152,7 +152,11 @@ fn km_video_recomposites_f64_and_8bit() {
     let d = decompose_video(&q, &Method::KubelkaMunk).unwrap();
     for k in 0..d.stack.len() {
         let re = composite_range(&d.stack, &q[0], 0..k + 1).unwrap();
-        assert!(re.max_abs_diff(&q[k + 1]) <= 1.0 / 255.0, "frame {}", k + 1);
+        assert!(
+            max_abs_diff(&re, &q[k + 1]) <= 1.0 / 255.0,
+            "frame {}",
+            k + 1
+        );
     }
 }
 
@@ -216,14 +220,14 @@ fn km_mix_video_recomposites_with_minimal_paint() {
     let d = decompose_video(&frames, &Method::KubelkaMunkMix(KmMixParams::default())).unwrap();
     assert_eq!(d.mix_clamped, 0);
     let mut st = KmMixState::from_first_frame(&frames[0]).unwrap();
-    let mut layer = MixLayer::<f32>::filled(w, h, [0.0; 6]).unwrap();
+    let mut layer = filled_raster(w, h, &[0.0; 6]).unwrap();
     for k in 0..d.stack.len() {
         let re = composite_range(&d.stack, &frames[0], 0..k + 1).unwrap();
         assert!(
-            re.max_abs_diff(&frames[k + 1]) < 2e-6,
+            max_abs_diff(&re, &frames[k + 1]) < 2e-6,
             "frame {}: {}",
             k + 1,
-            re.max_abs_diff(&frames[k + 1])
+            max_abs_diff(&re, &frames[k + 1])
         );
         st.push(&frames[k + 1], &KmMixParams::default(), &mut layer)
             .unwrap();
@@ -240,16 +244,16 @@ fn km_mix_video_recomposites_with_minimal_paint() {
             .all(|(a, b)| a.to_bits() == b.to_bits());
         assert!(same_bits, "frame {}: replayed state differs", k + 1);
         assert_eq!(rp.canvas(), &re, "Replayer and composite_range agree");
-        let own: RgbImage<f32> = st.reflectance();
-        let same = own.data().iter().zip(re.data()).zip(frames[0].data());
+        let own: Raster = st.reflectance();
+        let same = own.data.iter().zip(&re.data).zip(&frames[0].data);
         for ((a, b), first) in same {
             // the replay is the state's reflectance; untouched pixels keep frame 0's bits
             assert!(a.to_bits() == b.to_bits() || b == first, "{a} vs {b}");
         }
         // minimal: per pixel and channel, the recovered amount ≤ the true amount added
         let (t0, t1) = (&truth[k], &truth[k + 1]);
-        let got: MixLayer<f32> = d.stack.dense_layer(k).unwrap();
-        for (i, px) in got.data().chunks_exact(6).enumerate() {
+        let got: Raster = d.stack.dense_layer(k).unwrap();
+        for (i, px) in got.data.chunks_exact(6).enumerate() {
             for c in 0..3 {
                 let true_sum =
                     (t1[6 * i + c] - t0[6 * i + c]) + (t1[6 * i + 3 + c] - t0[6 * i + 3 + c]);

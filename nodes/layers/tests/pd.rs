@@ -60,7 +60,7 @@ fn small_alpha_reconstructs_video_exactly() {
     let frames = to_f32(&pd_video(&canvas(w, h), &strokes));
     let d = decompose_video(&frames, &Method::SmallAlpha(SmallAlphaParams::default())).unwrap();
     let last = composite_range(&d.stack, &frames[0], 0..d.stack.len()).unwrap();
-    assert!(last.max_abs_diff(&frames[frames.len() - 1]) < 1e-5);
+    assert!(max_abs_diff(&last, &frames[frames.len() - 1]) < 1e-5);
 }
 
 fn single_stroke(w: usize, h: usize) -> PdStroke {
@@ -100,7 +100,7 @@ fn closest_paint_on_8bit_stroke_recovers_paint_and_alpha() {
     let (mut err, mut n) = (0.0, 0usize);
     for (i, &m) in s.mask.iter().enumerate() {
         if m > 0.0 {
-            err += (layer.data()[4 * i + 3] - s.alpha * m).abs();
+            err += (layer.data[4 * i + 3] - s.alpha * m).abs();
             n += 1;
         }
     }
@@ -118,7 +118,7 @@ fn closest_paint_on_8bit_stroke_recovers_paint_and_alpha() {
     );
     // Recomposite within quantization.
     let re = composite_over(&frames[0], &layer).unwrap();
-    assert!(re.max_abs_diff(&frames[1]) <= 0.5 / 255.0 + 1e-9);
+    assert!(max_abs_diff(&re, &frames[1]) <= 0.5 / 255.0 + 1e-9);
 }
 
 #[test]
@@ -136,10 +136,10 @@ fn closest_paint_exact_data_is_exact_and_f32_agrees() {
     }
     assert_eq!(rep.fallback_pixels, 0);
     let truth = s.layer(w, h);
-    assert!(l64.max_abs_diff(&truth) < 1e-9);
+    assert!(max_abs_diff(&l64, &truth) < 1e-9);
     let f32s = to_f32(&frames);
     let (l32, _) = closest_paint(&f32s[0], &f32s[1], &params).unwrap();
-    assert!(l32.convert::<f64>().max_abs_diff(&truth) < 1e-4);
+    assert!(max_abs_diff(&l32.map(f64::from), &truth) < 1e-4);
 }
 
 #[test]
@@ -159,7 +159,7 @@ fn closest_paint_two_paints_in_one_pair_uses_second_round() {
     let mut after = pd_video(&canvas(w, h), &[a.clone(), b.clone()])
         .pop()
         .unwrap();
-    after = after.convert::<f64>();
+    after = after.map(f64::from);
     let before = canvas(w, h);
     let params = ClosestPaintParams {
         quantization_step: 0.0,
@@ -169,7 +169,7 @@ fn closest_paint_two_paints_in_one_pair_uses_second_round() {
     assert!(rep.changed_pixels > 0);
     // Whatever the split, recompositing is exact and the report adds up.
     let re = composite_over(&before, &layer).unwrap();
-    assert!(re.max_abs_diff(&after) < 1e-9);
+    assert!(max_abs_diff(&re, &after) < 1e-9);
     let explained: usize = rep.paints.iter().map(|p| p.explained).sum();
     assert_eq!(explained + rep.fallback_pixels, rep.changed_pixels);
     // The first paint cannot explain both strokes, so a second round runs over
@@ -236,28 +236,28 @@ fn decomposition_is_thread_count_invariant() {
 fn errors_name_the_frame_and_input() {
     let (w, h) = (8, 6);
     let mut frames = to_f32(&pd_video(&canvas(w, h), &random_pd_strokes(w, h, 4, 1)));
-    frames[3].data_mut()[5] = f32::NAN;
+    frames[3].data[5] = f32::NAN;
     let e = decompose_video(&frames, &Method::KubelkaMunk)
         .unwrap_err()
         .to_string();
     assert!(e.contains("frame 3"), "{e}");
     assert!(e.contains("non-finite"), "{e}");
     let mut frames = to_f32(&pd_video(&canvas(w, h), &random_pd_strokes(w, h, 4, 1)));
-    frames[2] = RgbImage::filled(w + 1, h, [0.5; 3]).unwrap();
+    frames[2] = filled_raster(w + 1, h, &[0.5; 3]).unwrap();
     let e = decompose_video(&frames, &Method::SmallAlpha(Default::default()))
         .unwrap_err()
         .to_string();
     assert!(e.contains("frame 2"), "{e}");
-    frames[2] = RgbImage::filled(w, h, [1.5, 0.0, 0.0]).unwrap();
+    frames[2] = filled_raster(w, h, &[1.5, 0.0, 0.0]).unwrap();
     let e = decompose_video(&frames, &Method::KubelkaMunk)
         .unwrap_err()
         .to_string();
     assert!(e.contains("frame 2") && e.contains("outside"), "{e}");
     assert!(decompose_video(&frames[..1], &Method::KubelkaMunk).is_err());
-    assert!(RgbImage::<f32>::from_vec("x", 0, 3, vec![]).is_err());
-    assert!(RgbImage::<f32>::from_vec("x", 2, 3, vec![0.0; 17]).is_err());
-    let b = RgbImage::<f32>::filled(4, 4, [0.5; 3]).unwrap();
-    let a = RgbImage::<f32>::filled(4, 5, [0.5; 3]).unwrap();
+    assert!(raster_from_vec::<f32>("x", 0, 3, 3, vec![]).is_err());
+    assert!(raster_from_vec("x", 2, 3, 3, vec![0.0; 17]).is_err());
+    let b = filled_raster(4, 4, &[0.5; 3]).unwrap();
+    let a = filled_raster(4, 5, &[0.5; 3]).unwrap();
     let e = small_alpha(&b, &a, &SmallAlphaParams::default())
         .unwrap_err()
         .to_string();

@@ -17,7 +17,7 @@ fn union(strokes: &[PdStroke]) -> Vec<bool> {
     m
 }
 
-fn stack_of(strokes: &[PdStroke]) -> (Vec<RgbImage<f32>>, LayerStack) {
+fn stack_of(strokes: &[PdStroke]) -> (Vec<Raster>, LayerStack) {
     let frames = to_f32(&pd_video(&canvas(W, H), strokes));
     let p = ClosestPaintParams {
         quantization_step: 0.0,
@@ -172,8 +172,8 @@ fn xt_slices_from_frames_and_layers_agree() {
     let row = 10;
     let a = xt_slice_from_frames(&frames, row).unwrap();
     let b = xt_slice_from_layers(&st, &frames[0], row).unwrap();
-    assert_eq!((a.width(), a.height()), (W, frames.len()));
-    assert!(a.max_abs_diff(&b) < 1e-4);
+    assert_eq!((a.width, a.height), (W, frames.len()));
+    assert!(max_abs_diff(&a, &b) < 1e-4);
     for (t, f) in frames.iter().enumerate() {
         for x in 0..W {
             assert_eq!(a.pixel(x, t), f.pixel(x, row));
@@ -181,7 +181,7 @@ fn xt_slices_from_frames_and_layers_agree() {
     }
     assert!(xt_slice_from_frames(&frames, H).is_err());
     let mut bad = frames.clone();
-    bad[2] = RgbImage::filled(W, H + 1, [0.0; 3]).unwrap();
+    bad[2] = filled_raster(W, H + 1, &[0.0; 3]).unwrap();
     let e = xt_slice_from_frames(&bad, 0).unwrap_err().to_string();
     assert!(e.contains("frame 2"), "{e}");
 }

@@ -5,7 +5,7 @@ use inkgraph_layers::*;
 use proptest::prelude::*;
 use support::*;
 
-fn video(w: usize, h: usize, n: usize, seed: u64) -> Vec<RgbImage<f32>> {
+fn video(w: usize, h: usize, n: usize, seed: u64) -> Vec<Raster> {
     to_f32(&quantize8(&pd_video(
         &canvas(w, h),
         &random_pd_strokes(w, h, n, seed),
@@ -28,32 +28,33 @@ fn dense_layer_round_trip_is_bit_exact() {
             let bits: Vec<u32> = match m.model() {
                 LayerModel::KubelkaMunk => {
                     let orig = km_decompose(b, a).unwrap();
-                    let back: KmLayer<f32> = d.stack.dense_layer(k).unwrap();
-                    assert_eq!(orig.data().len(), back.data().len());
-                    orig.data()
+                    let back: Raster = d.stack.dense_layer(k).unwrap();
+                    assert_eq!(orig.data.len(), back.data.len());
+                    orig.data
+                        .as_slice()
                         .iter()
-                        .zip(back.data())
+                        .zip(&back.data)
                         .for_each(|(x, y)| assert_eq!(x.to_bits(), y.to_bits()));
                     vec![]
                 }
                 LayerModel::KubelkaMunkMix => {
-                    let back: MixLayer<f32> = d.stack.dense_layer(k).unwrap();
+                    let back: Raster = d.stack.dense_layer(k).unwrap();
                     mix_layers[k]
-                        .data()
+                        .data
                         .iter()
-                        .zip(back.data())
+                        .zip(&back.data)
                         .for_each(|(x, y)| assert_eq!(x.to_bits(), y.to_bits(), "layer {k}"));
                     vec![]
                 }
                 LayerModel::PorterDuff => {
-                    let back: RgbaLayer<f32> = d.stack.dense_layer(k).unwrap();
-                    back.data().iter().map(|v| v.to_bits()).collect()
+                    let back: Raster = d.stack.dense_layer(k).unwrap();
+                    back.data.iter().map(|v| v.to_bits()).collect()
                 }
             };
             // The stored layer is the decomposition's, with every pixel that adds
             // nothing (alpha 0) stored as the canonical zero.
             if let Method::ClosestPaint(p) = m {
-                let orig = closest_paint(b, a, &p).unwrap().0.data().to_vec();
+                let orig = closest_paint(b, a, &p).unwrap().0.data.clone();
                 assert!(!bits.is_empty(), "layer {k}");
                 let ob: Vec<u32> = orig
                     .chunks_exact(4)
@@ -102,27 +103,27 @@ fn replay_of_all_layers_reproduces_last_frame() {
     let sa = decompose_video(&frames, &Method::SmallAlpha(Default::default())).unwrap();
     let re = composite_range(&sa.stack, &frames[0], 0..sa.stack.len()).unwrap();
     assert!(
-        re.max_abs_diff(last) < 1e-5,
+        max_abs_diff(&re, last) < 1e-5,
         "SMALL-ALPHA {}",
-        re.max_abs_diff(last)
+        max_abs_diff(&re, last)
     );
     let cp = decompose_video(&frames, &Method::ClosestPaint(Default::default())).unwrap();
     let re = composite_range(&cp.stack, &frames[0], 0..cp.stack.len()).unwrap();
     // Each layer reproduces its frame within half a quantization step; errors only shrink
     // under later "over"s, so the replay stays within quantization.
-    let err = re.max_abs_diff(last);
+    let err = max_abs_diff(&re, last);
     eprintln!("CLOSEST-PAINT replay max error {:.3}/255", err * 255.0);
     assert!(err <= 1.0 / 255.0, "CLOSEST-PAINT {}/255", err * 255.0);
-    assert!(re.quantized(255).max_abs_diff(last) * 255.0 <= 1.0 + 1e-4);
+    assert!(max_abs_diff(&quantized(&re, 255), last) * 255.0 <= 1.0 + 1e-4);
     let km = decompose_video(&frames, &Method::KubelkaMunk).unwrap();
     let re = composite_range(&km.stack, &frames[0], 0..km.stack.len()).unwrap();
-    assert!(re.max_abs_diff(last) < 1e-4);
+    assert!(max_abs_diff(&re, last) < 1e-4);
     let mix = decompose_video(&frames, &Method::KubelkaMunkMix(Default::default())).unwrap();
     let re = composite_range(&mix.stack, &frames[0], 0..mix.stack.len()).unwrap();
-    assert!(re.max_abs_diff(last) < 1e-4);
+    assert!(max_abs_diff(&re, last) < 1e-4);
     // A sub-range [t0, t1) over frame t0 gives frame t1.
     let re = composite_range(&sa.stack, &frames[3], 3..7).unwrap();
-    assert!(re.max_abs_diff(&frames[7]) < 1e-5);
+    assert!(max_abs_diff(&re, &frames[7]) < 1e-5);
     assert!(composite_range(&sa.stack, &frames[0], 3..99).is_err());
 }
 
@@ -130,16 +131,13 @@ fn replay_of_all_layers_reproduces_last_frame() {
 fn empty_layers_and_bboxes() {
     let (w, h) = (20, 10);
     let mut st = LayerStack::new(LayerModel::PorterDuff, w, h).unwrap();
-    st.push(
-        &RgbaLayer::<f32>::filled(w, h, [0.3, 0.2, 0.1, 0.0]).unwrap(),
-        0.0,
-    )
-    .unwrap();
+    st.push(&filled_raster(w, h, &[0.3, 0.2, 0.1, 0.0]).unwrap(), 0.0)
+        .unwrap();
     assert_eq!(st.layer(0).unwrap().pixel_count(), 0);
-    let mut l = RgbaLayer::<f32>::filled(w, h, [0.0; 4]).unwrap();
-    l.set_pixel(3, 2, [1.0, 0.0, 0.0, 0.5]);
-    l.set_pixel(4, 2, [1.0, 0.0, 0.0, 0.5]);
-    l.set_pixel(17, 7, [0.0, 1.0, 0.0, 1.0]);
+    let mut l = filled_raster(w, h, &[0.0; 4]).unwrap();
+    l.pixel_mut(3, 2).copy_from_slice(&[1.0, 0.0, 0.0, 0.5]);
+    l.pixel_mut(4, 2).copy_from_slice(&[1.0, 0.0, 0.0, 0.5]);
+    l.pixel_mut(17, 7).copy_from_slice(&[0.0, 1.0, 0.0, 1.0]);
     st.push(&l, 1.0).unwrap();
     let s = st.layer(1).unwrap();
     assert_eq!(
@@ -152,17 +150,18 @@ fn empty_layers_and_bboxes() {
         }
     );
     assert_eq!((s.pixel_count(), s.run_count()), (3, 2));
-    assert_eq!(st.dense_layer::<f32, 4>(1).unwrap(), l);
+    assert_eq!(st.dense_layer::<f32>(1).unwrap(), l);
     assert!(st
-        .push(&KmLayer::<f32>::filled(w, h, [0.0; 6]).unwrap(), 2.0)
+        .push(&filled_raster(w, h, &[0.0; 6]).unwrap(), 2.0)
         .is_err());
     assert!(st
-        .push(&RgbaLayer::<f32>::filled(w + 1, h, [0.0; 4]).unwrap(), 2.0)
+        .push(&filled_raster(w + 1, h, &[0.0; 4]).unwrap(), 2.0)
         .is_err());
     assert!(st.push(&l, f64::NAN).is_err());
     // Regression (single-pass encode): non-finite values are still rejected, with location.
     let mut nan = l.clone();
-    nan.set_pixel(7, 4, [0.0, f32::NAN, 0.0, 0.5]);
+    nan.pixel_mut(7, 4)
+        .copy_from_slice(&[0.0, f32::NAN, 0.0, 0.5]);
     let e = st.push(&nan, 2.0).unwrap_err().to_string();
     assert!(e.contains("layer 2") && e.contains("(7, 4)"), "{e}");
     let enc = st.encode(&l, 3.0).unwrap();
@@ -177,14 +176,14 @@ proptest! {
     #[test]
     fn random_sparse_layers_round_trip(pixels in prop::collection::vec((0usize..23, 0usize..17, 0.0f32..1.0, 0.0f32..=1.0), 0..60)) {
         let (w, h) = (23, 17);
-        let mut l = RgbaLayer::<f32>::filled(w, h, [0.0; 4]).unwrap();
+        let mut l = filled_raster(w, h, &[0.0; 4]).unwrap();
         for &(x, y, p, a) in &pixels {
-            l.set_pixel(x, y, [p, 1.0 - p, p * 0.5, a]);
+            l.pixel_mut(x, y).copy_from_slice(&[p, 1.0 - p, p * 0.5, a]);
         }
         let mut st = LayerStack::new(LayerModel::PorterDuff, w, h).unwrap();
         st.push(&l, 4.5).unwrap();
-        let back: RgbaLayer<f32> = st.dense_layer(0).unwrap();
-        for (o, b) in l.data().chunks_exact(4).zip(back.data().chunks_exact(4)) {
+        let back: Raster = st.dense_layer(0).unwrap();
+        for (o, b) in l.data.chunks_exact(4).zip(back.data.chunks_exact(4)) {
             if o[3] > 0.0 { prop_assert_eq!(o, b); } else { prop_assert_eq!(b, &[0.0f32; 4][..]); }
         }
         let bytes = st.to_bytes();

@@ -1,7 +1,7 @@
 //! The one image type of the kernel crates (utility; no paper).
 //!
-//! [`Raster`] is an interleaved multi-channel `f32` image
-//! (`data[(y * width + x) * channels + c]`). Values are conventionally in `[0, 1]`
+//! [`Raster`] is an interleaved multi-channel image (`data[(y * width + x) * channels + c]`)
+//! of `f32` values by default (`Raster<f64>` where a kernel is checked to 1e-9). Values are conventionally in `[0, 1]`
 //! (8-bit images map `v / 255`). Every kernel crate (timelapse, layers, relief, synth,
 //! register) takes and returns it; the conversions to and from the engine's image value
 //! live once, in `inkgraph-nodes`.
@@ -11,14 +11,16 @@
 
 #![forbid(unsafe_code)]
 
+mod element;
 mod error;
 pub mod median;
 pub mod metrics;
 mod raster;
 pub mod sample;
 
+pub use element::Element;
 pub use error::RasterError;
-pub use median::median_filter;
+pub use median::{median_filter, median_filter_u8};
 pub use metrics::{max_abs_diff, psnr, psnr_slices};
-pub use raster::Raster;
+pub use raster::{to_u8, Raster};
 pub use sample::{sample, sample_bicubic, sample_bilinear, Filter};

@@ -1,6 +1,6 @@
 //! Image metrics: PSNR and max-abs-diff (utility).
 
-use crate::{Raster, RasterError};
+use crate::{Element, Raster, RasterError};
 
 /// Peak signal-to-noise ratio in dB of two equal-length signals with peak 1.0
 /// (`+∞` when equal; NaN when any value is NaN, so callers must not read NaN as a pass).
@@ -27,10 +27,11 @@ pub fn psnr(a: &Raster, b: &Raster) -> Result<f64, RasterError> {
 
 /// Largest absolute difference of two equal-length signals; NaN when any pixel is NaN
 /// (`f64::max` would skip it and report two NaN images as equal).
-pub fn max_abs_diff(a: &[f32], b: &[f32]) -> f64 {
+/// The difference is taken in the element type (`f32` inputs subtract in `f32`).
+pub fn max_abs_diff<T: Element>(a: &[T], b: &[T]) -> f64 {
     a.iter()
         .zip(b)
-        .map(|(x, y)| (*x - *y).abs() as f64)
+        .map(|(&x, &y)| x.abs_diff(y))
         .fold(0.0, |m, d| {
             if d.is_nan() || m.is_nan() {
                 f64::NAN

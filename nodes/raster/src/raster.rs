@@ -1,18 +1,22 @@
-//! [`Raster`]: the interleaved multi-channel `f32` image.
+//! [`Raster`]: the interleaved multi-channel image (`f32` values unless stated).
 
-use crate::RasterError;
+use crate::{Element, RasterError};
 
-/// An interleaved multi-channel `f32` image: all channels of a pixel are contiguous, so one
-/// row of a `p`-pixel patch is `p * channels` contiguous floats.
+/// An interleaved multi-channel image: all channels of a pixel are contiguous, so one
+/// row of a `p`-pixel patch is `p * channels` contiguous values. Values are `f32` unless
+/// the element type says otherwise (`Raster<f64>` for kernels checked to 1e-9).
 #[derive(Debug, Clone, PartialEq)]
-pub struct Raster {
+pub struct Raster<T = f32> {
     pub width: usize,
     pub height: usize,
     pub channels: usize,
     /// `width * height * channels` values, row-major, channels interleaved.
-    pub data: Vec<f32>,
+    pub data: Vec<T>,
 }
 
+/// Constructors build `f32` rasters (the default element type, and what every kernel
+/// but the layers' `f64` accuracy checks uses); other element types come from [`Raster::map`]
+/// or a struct literal.
 impl Raster {
     /// A zero-filled raster.
     pub fn new(width: usize, height: usize, channels: usize) -> Self {
@@ -80,7 +84,9 @@ impl Raster {
         }
         img
     }
+}
 
+impl<T: Element> Raster<T> {
     /// Number of pixels.
     pub fn pixels(&self) -> usize {
         self.width * self.height
@@ -93,27 +99,44 @@ impl Raster {
 
     /// The channels of pixel `(x, y)`.
     #[inline]
-    pub fn pixel(&self, x: usize, y: usize) -> &[f32] {
+    pub fn pixel(&self, x: usize, y: usize) -> &[T] {
         let o = (y * self.width + x) * self.channels;
         &self.data[o..o + self.channels]
     }
 
     /// Mutable channels of pixel `(x, y)`.
     #[inline]
-    pub fn pixel_mut(&mut self, x: usize, y: usize) -> &mut [f32] {
+    pub fn pixel_mut(&mut self, x: usize, y: usize) -> &mut [T] {
         let o = (y * self.width + x) * self.channels;
         &mut self.data[o..o + self.channels]
     }
 
+    /// The first `N` channels of pixel `p` (row-major pixel index) as an array: a typed
+    /// view for kernels with a fixed channel layout (RGB frames, RGBA layers).
+    #[inline]
+    pub fn px<const N: usize>(&self, p: usize) -> [T; N] {
+        let o = p * self.channels;
+        let mut out = [T::default(); N];
+        out.copy_from_slice(&self.data[o..o + N]);
+        out
+    }
+
+    /// Writes the first `N` channels of pixel `p` (row-major pixel index).
+    #[inline]
+    pub fn set_px<const N: usize>(&mut self, p: usize, v: [T; N]) {
+        let o = p * self.channels;
+        self.data[o..o + N].copy_from_slice(&v);
+    }
+
     /// Channel `c` of pixel `(x, y)`.
     #[inline]
-    pub fn get(&self, x: usize, y: usize, c: usize) -> f32 {
+    pub fn get(&self, x: usize, y: usize, c: usize) -> T {
         self.data[(y * self.width + x) * self.channels + c]
     }
 
     /// Pixel `(x, y)` with coordinates clamped to the raster (replicated border).
     #[inline]
-    pub fn pixel_clamped(&self, x: isize, y: isize) -> &[f32] {
+    pub fn pixel_clamped(&self, x: isize, y: isize) -> &[T] {
         let x = x.clamp(0, self.width as isize - 1) as usize;
         let y = y.clamp(0, self.height as isize - 1) as usize;
         self.pixel(x, y)
@@ -151,7 +174,12 @@ impl Raster {
     }
 
     /// Errors if `self` (named `a`) and `other` (named `b`) differ in width or height.
-    pub fn check_same_size(&self, a: &str, other: &Raster, b: &str) -> Result<(), RasterError> {
+    pub fn check_same_size<U: Element>(
+        &self,
+        a: &str,
+        other: &Raster<U>,
+        b: &str,
+    ) -> Result<(), RasterError> {
         if self.size() != other.size() {
             return Err(RasterError::SizeMismatch {
                 a: a.into(),
@@ -166,7 +194,12 @@ impl Raster {
     }
 
     /// Errors if `self` (named `a`) and `other` (named `b`) differ in size or channels.
-    pub fn check_same_shape(&self, a: &str, other: &Raster, b: &str) -> Result<(), RasterError> {
+    pub fn check_same_shape<U: Element>(
+        &self,
+        a: &str,
+        other: &Raster<U>,
+        b: &str,
+    ) -> Result<(), RasterError> {
         self.check_same_size(a, other, b)?;
         if self.channels != other.channels {
             return Err(RasterError::ChannelMismatch {
@@ -180,8 +213,13 @@ impl Raster {
     }
 
     /// Copies the listed channels into a new raster.
-    pub fn select_channels(&self, chans: &[usize]) -> Raster {
-        let mut out = Raster::new(self.width, self.height, chans.len());
+    pub fn select_channels(&self, chans: &[usize]) -> Raster<T> {
+        let mut out = Raster {
+            width: self.width,
+            height: self.height,
+            channels: chans.len(),
+            data: vec![T::default(); self.pixels() * chans.len()],
+        };
         if self.channels == 0 || chans.is_empty() {
             return out;
         }
@@ -197,6 +235,52 @@ impl Raster {
         out
     }
 
+    /// The same raster with every value mapped by `f` (e.g. `f32` to `f64`).
+    pub fn map<U: Element>(&self, f: impl Fn(T) -> U) -> Raster<U> {
+        Raster {
+            width: self.width,
+            height: self.height,
+            channels: self.channels,
+            data: self.data.iter().map(|&v| f(v)).collect(),
+        }
+    }
+
+    /// Concatenates the channels of same-sized rasters; `names` label errors.
+    pub fn concat_channels(
+        images: &[&Raster<T>],
+        names: &[&str],
+    ) -> Result<Raster<T>, RasterError> {
+        let Some(first) = images.first() else {
+            return Err(RasterError::Shape {
+                input: "images".into(),
+                detail: "no rasters to concatenate".into(),
+            });
+        };
+        let name = |i: usize| names.get(i).copied().unwrap_or("image");
+        for (i, img) in images.iter().enumerate() {
+            img.validate(name(i))?;
+            first.check_same_size(name(0), img, name(i))?;
+        }
+        let c: usize = images.iter().map(|i| i.channels).sum();
+        let mut out = Raster {
+            width: first.width,
+            height: first.height,
+            channels: c,
+            data: vec![T::default(); first.pixels() * c],
+        };
+        for (p, px) in out.data.chunks_exact_mut(c).enumerate() {
+            let mut o = 0;
+            for img in images {
+                let k = img.channels;
+                px[o..o + k].copy_from_slice(&img.data[p * k..(p + 1) * k]);
+                o += k;
+            }
+        }
+        Ok(out)
+    }
+}
+
+impl Raster {
     /// Luminance (Rec. 601 weights) of the first three channels, or channel 0 for 1–2
     /// channels.
     pub fn luminance(&self) -> Raster {
@@ -216,32 +300,6 @@ impl Raster {
             };
         }
         out
-    }
-
-    /// Concatenates the channels of same-sized rasters; `names` label errors.
-    pub fn concat_channels(images: &[&Raster], names: &[&str]) -> Result<Raster, RasterError> {
-        let Some(first) = images.first() else {
-            return Err(RasterError::Shape {
-                input: "images".into(),
-                detail: "no rasters to concatenate".into(),
-            });
-        };
-        let name = |i: usize| names.get(i).copied().unwrap_or("image");
-        for (i, img) in images.iter().enumerate() {
-            img.validate(name(i))?;
-            first.check_same_size(name(0), img, name(i))?;
-        }
-        let c: usize = images.iter().map(|i| i.channels).sum();
-        let mut out = Raster::new(first.width, first.height, c);
-        for (p, px) in out.data.chunks_exact_mut(c).enumerate() {
-            let mut o = 0;
-            for img in images {
-                let k = img.channels;
-                px[o..o + k].copy_from_slice(&img.data[p * k..(p + 1) * k]);
-                o += k;
-            }
-        }
-        Ok(out)
     }
 
     /// Converts an 8-bit image of any colour type; values become `v / 255`.
@@ -302,6 +360,19 @@ mod tests {
         });
         assert_eq!(r.pixel(2, 1), &[2.0, 1.0]);
         assert_eq!(r.pixel(0, 1), &[0.0, 1.0]);
+    }
+
+    #[test]
+    fn typed_pixel_views_read_and_write_the_interleaved_data() {
+        let mut r = Raster::from_fn(3, 2, 4, |x, y, px| {
+            for (c, v) in px.iter_mut().enumerate() {
+                *v = (10 * (y * 3 + x) + c) as f32;
+            }
+        });
+        assert_eq!(r.px::<3>(4), [40.0, 41.0, 42.0]);
+        assert_eq!(r.px::<4>(5), [50.0, 51.0, 52.0, 53.0]);
+        r.set_px(1, [-1.0, -2.0]);
+        assert_eq!(r.pixel(1, 0), &[-1.0, -2.0, 12.0, 13.0]);
     }
 
     #[test]

@@ -4,10 +4,8 @@
 use inkgraph_relief::*;
 use std::time::Instant;
 
-fn save(img: &render::RgbImage, path: &std::path::Path) {
-    let buf = image::RgbImage::from_raw(img.width as u32, img.height as u32, img.data.clone())
-        .expect("size");
-    buf.save(path).expect("write png");
+fn save(img: &inkgraph_raster::Raster, path: &std::path::Path) {
+    img.to_dynamic().save(path).expect("write png");
 }
 
 fn main() {
@@ -26,11 +24,7 @@ fn main() {
         let tex = image::open(dir.join("texture.png"))
             .expect("texture")
             .to_rgb8();
-        let texture = render::RgbImage {
-            width: tex.width() as usize,
-            height: tex.height() as usize,
-            data: tex.into_raw(),
-        };
+        let texture = inkgraph_raster::Raster::from_dynamic(&image::DynamicImage::ImageRgb8(tex));
         let (w, h) = (parts[0].width, parts[0].height);
         let opts = ReliefOptions::default();
         let mut times = Vec::new();

@@ -17,10 +17,8 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-fn save(img: &render::RgbImage, path: &std::path::Path) {
-    let buf = image::RgbImage::from_raw(img.width as u32, img.height as u32, img.data.clone())
-        .expect("size");
-    buf.save(path).expect("write png");
+fn save(img: &inkgraph_raster::Raster, path: &std::path::Path) {
+    img.to_dynamic().save(path).expect("write png");
 }
 
 fn drawings() {

@@ -3,10 +3,8 @@
 use inkgraph_relief::*;
 use std::time::Instant;
 
-fn save(img: &render::RgbImage, path: &std::path::Path) {
-    let buf = image::RgbImage::from_raw(img.width as u32, img.height as u32, img.data.clone())
-        .expect("size");
-    buf.save(path).expect("write png");
+fn save(img: &inkgraph_raster::Raster, path: &std::path::Path) {
+    img.to_dynamic().save(path).expect("write png");
 }
 
 fn main() {

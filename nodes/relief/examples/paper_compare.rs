@@ -9,10 +9,8 @@ use inkgraph_relief::nonlinear_paper::{solve_paper, PaperOptions};
 use inkgraph_relief::*;
 use std::time::Instant;
 
-fn save(img: &render::RgbImage, path: &std::path::Path) {
-    let buf = image::RgbImage::from_raw(img.width as u32, img.height as u32, img.data.clone())
-        .expect("size");
-    buf.save(path).expect("write png");
+fn save(img: &inkgraph_raster::Raster, path: &std::path::Path) {
+    img.to_dynamic().save(path).expect("write png");
 }
 
 fn drawings(names: &[String]) -> Vec<(String, Vec<PartMask>, Annotation)> {
@@ -136,14 +134,15 @@ fn main() {
         row(&name, "Ink-and-Ray", &base, &pit(&base));
         sweeps.push(("inkandray", base));
         // one row per method, 4 light directions each
-        let tiles: Vec<render::RgbImage> = sweeps
+        let tiles: Vec<inkgraph_raster::Raster> = sweeps
             .iter()
             .map(|(_, m)| render::light_sweep(m, 4, 4, 160, None))
             .collect();
         let (tw, th) = (tiles[0].width, tiles[0].height);
-        let mut sheet = render::RgbImage {
+        let mut sheet = inkgraph_raster::Raster {
             width: tw,
             height: th * tiles.len(),
+            channels: 3,
             data: Vec::with_capacity(tw * th * tiles.len() * 3),
         };
         for t in &tiles {

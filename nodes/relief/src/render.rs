@@ -1,26 +1,15 @@
 //! Software-rasterised shaded previews (z-buffer, Lambert shading of interpolated vertex
 //! normals): front and side views and a light-sweep contact sheet (paper Fig. results).
+//!
+//! Images are 3-channel [`Raster`]s holding 8-bit levels as `v / 255` (every value is a
+//! multiple of 1/255, so [`Raster::to_dynamic`] and the engine's 8-bit conversion give
+//! the shaded bytes back exactly); a texture is read back to 8 bits the same way.
 
 use crate::seamless::{vertex_normals, ReliefMesh};
+use inkgraph_raster::{to_u8, Raster};
 
-/// An 8-bit RGB image buffer, row-major.
-#[derive(Clone, Debug, PartialEq)]
-pub struct RgbImage {
-    pub width: usize,
-    pub height: usize,
-    pub data: Vec<u8>,
-}
-
-impl RgbImage {
-    /// Black image.
-    pub fn new(width: usize, height: usize) -> Self {
-        Self {
-            width,
-            height,
-            data: vec![0; width * height * 3],
-        }
-    }
-}
+/// A background pixel, 8-bit RGB.
+const BACKGROUND: [u8; 3] = [40, 40, 48];
 
 /// View direction.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -38,8 +27,8 @@ pub fn render(
     view: View,
     light: [f64; 3],
     size: usize,
-    texture: Option<&RgbImage>,
-) -> RgbImage {
+    texture: Option<&Raster>,
+) -> Raster {
     let nrm = vertex_normals(m);
     let ll = (light[0] * light[0] + light[1] * light[1] + light[2] * light[2])
         .sqrt()
@@ -76,10 +65,7 @@ pub fn render(
             ]
         })
         .collect();
-    let mut img = RgbImage::new(w, h);
-    for v in img.data.chunks_mut(3) {
-        v.copy_from_slice(&[40, 40, 48]);
-    }
+    let mut img = Raster::filled(w, h, &BACKGROUND.map(|v| v as f32 / 255.0));
     let mut zb = vec![f64::NEG_INFINITY; w * h];
     let shade = |n: [f64; 3]| 0.15 + 0.85 * (n[0] * l[0] + n[1] * l[1] + n[2] * l[2]).max(0.0);
     for t in &m.triangles {
@@ -114,22 +100,24 @@ pub fn render(
                 let nl = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt().max(1e-12);
                 let i = shade([n[0] / nl, n[1] / nl, n[2] / nl]);
                 let base = match texture {
-                    Some(tex) if tex.width > 0 && tex.height > 0 => {
+                    Some(tex) if tex.width > 0 && tex.height > 0 && tex.channels > 0 => {
                         let u = w0 * m.uvs[t[0]][0] + w1 * m.uvs[t[1]][0] + w2 * m.uvs[t[2]][0];
                         let v = w0 * m.uvs[t[0]][1] + w1 * m.uvs[t[1]][1] + w2 * m.uvs[t[2]][1];
                         let tx = ((u * tex.width as f64) as usize).min(tex.width - 1);
                         let ty = (((1.0 - v) * tex.height as f64) as usize).min(tex.height - 1);
-                        let q = (ty * tex.width + tx) * 3;
-                        [
-                            tex.data[q] as f64,
-                            tex.data[q + 1] as f64,
-                            tex.data[q + 2] as f64,
-                        ]
+                        let q = tex.pixel(tx, ty);
+                        let rgb = if q.len() >= 3 {
+                            [q[0], q[1], q[2]]
+                        } else {
+                            [q[0]; 3]
+                        };
+                        rgb.map(|v| to_u8(v) as f64)
                     }
                     _ => [230.0, 225.0, 215.0],
                 };
                 for d in 0..3 {
-                    img.data[k * 3 + d] = (base[d] * i).round().clamp(0.0, 255.0) as u8;
+                    let v = (base[d] * i).round().clamp(0.0, 255.0) as u8;
+                    img.data[k * 3 + d] = v as f32 / 255.0;
                 }
             }
         }
@@ -144,12 +132,12 @@ pub fn light_sweep(
     count: usize,
     cols: usize,
     tile: usize,
-    texture: Option<&RgbImage>,
-) -> RgbImage {
+    texture: Option<&Raster>,
+) -> Raster {
     let count = count.max(1);
     let cols = cols.clamp(1, count);
     let rows = count.div_ceil(cols);
-    let mut sheet = RgbImage::new(cols * tile, rows * tile);
+    let mut sheet = Raster::new(cols * tile, rows * tile, 3);
     for k in 0..count {
         let a = std::f64::consts::TAU * k as f64 / count as f64;
         let light = [a.cos(), a.sin(), 1.0];

@@ -43,7 +43,7 @@ fn generated_drawings_reconstruct() {
         );
         let img = render::render(&r.relief, render::View::Front, [0.3, 0.4, 1.0], 64, None);
         assert!(
-            img.data.chunks(3).any(|p| p[0] > 100),
+            img.data.chunks(3).any(|p| p[0] > 100.0 / 255.0),
             "{}: empty render",
             d.name
         );

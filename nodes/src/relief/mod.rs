@@ -165,12 +165,12 @@ fn export_relief(v: &Value, dir: &Path, name: &str) -> std::io::Result<Vec<PathB
     Ok(vec![obj, gltf, prev])
 }
 
-fn rgb_image(img: &rl::render::RgbImage) -> Image {
-    Image::from_u8(img.width as u32, img.height as u32, 3, img.data.clone())
+fn rgb_image(img: &inkgraph_raster::Raster) -> Image {
+    crate::convert::image_u8_from_raster(img)
 }
 
 /// Front and side views side by side.
-fn preview(m: &rl::ReliefMesh, size: usize, tex: Option<&rl::render::RgbImage>) -> Image {
+fn preview(m: &rl::ReliefMesh, size: usize, tex: Option<&inkgraph_raster::Raster>) -> Image {
     let light = [-0.4, 0.5, 0.8];
     let f = rl::render::render(m, rl::render::View::Front, light, size, tex);
     let s = rl::render::render(m, rl::render::View::Side, light, size, None);

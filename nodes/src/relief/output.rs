@@ -42,20 +42,7 @@ node! {
 }
 
 fn render_run(p: &render::Params, r: &Relief, texture: Option<&Arc<Image>>) -> (Image, Image) {
-    let tex = match texture {
-        Some(t) => {
-            let rgba = t.to_rgba8();
-            Some(rl::render::RgbImage {
-                width: t.width as usize,
-                height: t.height as usize,
-                data: rgba
-                    .chunks_exact(4)
-                    .flat_map(|q| [q[0], q[1], q[2]])
-                    .collect(),
-            })
-        }
-        None => None,
-    };
+    let tex = texture.map(|t| crate::convert::rgb8_raster_from_image(t));
     let views = preview(&r.mesh, p.size as usize, tex.as_ref());
     let cols = (p.lights as usize).min(4);
     let sweep = rgb_image(&rl::render::light_sweep(

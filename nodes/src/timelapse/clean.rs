@@ -18,7 +18,7 @@ pub(super) const CITE: &str = "Tan, Dvorožňák, Sýkora, Gingold: Decomposing 
 fn map_stream(
     ctx: &RunCtx,
     seq: &FrameSeq,
-    mut f: impl FnMut(usize, tl::Frame) -> Result<tl::Frame, NodeError>,
+    mut f: impl FnMut(usize, tl::Raster) -> Result<tl::Raster, NodeError>,
 ) -> Result<FrameSeq, NodeError> {
     let mut w = FrameSeqWriter::new(ctx.blobs.clone(), rgb_shape(seq, "frames")?);
     let mut r = seq.reader();

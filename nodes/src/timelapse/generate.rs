@@ -124,7 +124,7 @@ fn generate_run(ctx: &RunCtx, p: &generate::Params) -> Result<generate::Outputs,
     for start in (0..n).step_by(batch) {
         ctx.check_cancel()?;
         let end = (start + batch).min(n);
-        let frames: Vec<(tl::Frame, tl::GroundTruth)> = (start..end)
+        let frames: Vec<(tl::Raster, tl::GroundTruth)> = (start..end)
             .into_par_iter()
             .map(|t| g.frame(t).map_err(|e| tl_err(e, Some(t))))
             .collect::<Result<_, _>>()?;

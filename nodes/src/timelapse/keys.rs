@@ -8,7 +8,7 @@ use std::sync::Arc;
 use inkgraph_graph::export::write_png;
 use inkgraph_graph::value::{CustomValue, DecodeError, Reader, Writer};
 use inkgraph_graph::{Image, Registry, Value, ValueType};
-use inkgraph_timelapse::{Frame, KeyframeSchedule, Mask};
+use inkgraph_timelapse::{new_frame, KeyframeSchedule, Mask, Raster};
 
 /// Port type of [`Keyframes`].
 pub const KEYFRAMES: ValueType = ValueType("Keyframes");
@@ -24,7 +24,7 @@ pub struct Keyframes {
     /// Inclusive frame runs `[start, end]` of each keyframe.
     pub runs: Vec<(usize, usize)>,
     /// Per-pixel average of each run (stored at 16-bit precision).
-    pub images: Vec<Frame>,
+    pub images: Vec<Raster>,
     /// Difference mask between keyframe k and k+1 (empty until `timelapse.masks`).
     pub masks: Vec<Mask>,
 }
@@ -93,7 +93,7 @@ pub fn decode(r: &mut Reader<'_>) -> Result<Arc<dyn CustomValue>, DecodeError> {
             .chunks_exact(2)
             .map(|c| u16::from_le_bytes([c[0], c[1]]) as f32 / 65535.0)
             .collect();
-        images.push(Frame::new(width, height, data).map_err(|e| bad(&e.to_string()))?);
+        images.push(new_frame(width, height, data).map_err(|e| bad(&e.to_string()))?);
     }
     let nm = r.len(8)?;
     let mut masks = Vec::with_capacity(nm);

@@ -10,9 +10,9 @@ use inkgraph_graph::{
     choice, node, params, FrameSeq, Image, NodeError, Registry, RunCtx, Value, ValueType,
 };
 use inkgraph_layers as ly;
-use ly::{LayerModel, LayersError, Method, RgbImage, TimeRange};
+use ly::{LayerModel, LayersError, Method, Raster, TimeRange};
 
-use super::frame_from_image;
+use super::{frame_from_image, image_from_frame};
 
 const CITE: &str = "Tan, Dvorožňák, Sýkora, Gingold: Decomposing Time-Lapse Paintings into Layers, SIGGRAPH 2015, §4–5";
 
@@ -24,7 +24,7 @@ inkgraph_graph::custom_port!(Layers = LAYERS);
 /// A decomposed painting: the canvas it starts from and one layer per frame pair.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Layers {
-    pub base: RgbImage<f32>,
+    pub base: Raster,
     pub stack: ly::LayerStack,
 }
 
@@ -33,13 +33,13 @@ impl CustomValue for Layers {
         LAYERS.0
     }
     fn encode(&self, w: &mut Writer) {
-        w.u64(self.base.width() as u64);
-        w.u64(self.base.height() as u64);
-        w.f32s(self.base.data());
+        w.u64(self.base.width as u64);
+        w.u64(self.base.height as u64);
+        w.f32s(&self.base.data);
         w.bytes(&self.stack.to_bytes());
     }
     fn byte_size(&self) -> usize {
-        self.base.data().len() * 4 + self.stack.stored_bytes()
+        self.base.data.len() * 4 + self.stack.stored_bytes()
     }
     fn as_any(&self) -> &dyn Any {
         self
@@ -50,8 +50,8 @@ fn decode(r: &mut Reader<'_>) -> Result<Arc<dyn CustomValue>, DecodeError> {
     let w = r.u64()? as usize;
     let h = r.u64()? as usize;
     let data = r.f32s()?;
-    let base =
-        RgbImage::from_vec("base", w, h, data).map_err(|e| DecodeError::Invalid(e.to_string()))?;
+    let base = ly::raster_from_vec("base", w, h, ly::RGB, data)
+        .map_err(|e| DecodeError::Invalid(e.to_string()))?;
     let stack =
         ly::LayerStack::from_bytes(r.bytes()?).map_err(|e| DecodeError::Invalid(e.to_string()))?;
     if stack.width() != w || stack.height() != h {
@@ -92,14 +92,14 @@ pub fn layer_images(
     let (w, h) = (stack.width() as u32, stack.height() as u32);
     Ok(match stack.model() {
         LayerModel::KubelkaMunk => {
-            let d = stack.dense_layer::<f32, 6>(i)?;
+            let d = stack.dense_layer::<f32>(i)?;
             let r: Vec<f32> = d
-                .data()
+                .data
                 .chunks_exact(6)
                 .flat_map(|p| [p[0], p[1], p[2]])
                 .collect();
             let t: Vec<f32> = d
-                .data()
+                .data
                 .chunks_exact(6)
                 .flat_map(|p| [p[3], p[4], p[5]])
                 .collect();
@@ -109,9 +109,9 @@ pub fn layer_images(
             ]
         }
         LayerModel::KubelkaMunkMix => {
-            let d = stack.dense_layer::<f32, 6>(i)?;
+            let d = stack.dense_layer::<f32>(i)?;
             let rgba: Vec<f32> = d
-                .data()
+                .data
                 .chunks_exact(6)
                 .flat_map(|p| {
                     let c = ly::km_mix::paint_colour(p);
@@ -122,7 +122,7 @@ pub fn layer_images(
         }
         LayerModel::PorterDuff => vec![(
             "",
-            Image::from_f32(w, h, 4, stack.dense_layer::<f32, 4>(i)?.into_vec()),
+            Image::from_f32(w, h, 4, stack.dense_layer::<f32>(i)?.data),
         )],
     })
 }
@@ -146,14 +146,8 @@ fn ly_err(e: LayersError) -> NodeError {
     }
 }
 
-fn rgb(img: &Image, port: &str) -> Result<RgbImage<f32>, NodeError> {
-    let f = frame_from_image(img, 0).map_err(|e| NodeError::input(port, e.to_string()))?;
-    RgbImage::from_vec(port, f.width, f.height, f.data)
-        .map_err(|e| NodeError::input(port, e.to_string()))
-}
-
-fn image_of(r: &RgbImage<f32>) -> Image {
-    Image::from_f32(r.width() as u32, r.height() as u32, 3, r.data().to_vec())
+fn rgb(img: &Image, port: &str) -> Result<Raster, NodeError> {
+    frame_from_image(img, 0).map_err(|e| NodeError::input(port, e.to_string()))
 }
 
 choice! {
@@ -231,7 +225,7 @@ fn decompose_run(
     let m = method(p);
     let mut r = seq.reader();
     let base = rgb(&r.frame(0)?, "frames")?;
-    let mut dec = ly::Decomposer::new(m, base.width(), base.height()).map_err(ly_err)?;
+    let mut dec = ly::Decomposer::new(m, base.width, base.height).map_err(ly_err)?;
     let mut replay = ly::Replayer::new(m.model(), &base).map_err(ly_err)?;
     let mut check = ReplayCheck::default();
     let mut before = base.clone();
@@ -258,7 +252,7 @@ fn decompose_run(
         stack: d.stack,
     };
     let mut report = stats(&l);
-    check.write(&mut report, l.base.len_pixels());
+    check.write(&mut report, l.base.pixels());
     if !d.reports.is_empty() {
         let f: f64 =
             d.reports.iter().map(|r| r.fallback_fraction).sum::<f64>() / d.reports.len() as f64;
@@ -284,13 +278,13 @@ struct ReplayCheck {
 }
 
 impl ReplayCheck {
-    fn add(&mut self, replay: &RgbImage<f32>, frame: &RgbImage<f32>, area: usize) {
-        for (a, b) in replay.data().iter().zip(frame.data()) {
+    fn add(&mut self, replay: &Raster, frame: &Raster, area: usize) {
+        for (a, b) in replay.data.iter().zip(&frame.data) {
             let e = (*a - *b) as f64;
             self.max_err = self.max_err.max(e.abs());
             self.se += e * e;
         }
-        self.n += frame.data().len();
+        self.n += frame.data.len();
         self.areas.push(area);
     }
 
@@ -344,15 +338,12 @@ fn decompose_pair_run(
     after: &Image,
 ) -> Result<decompose_pair::Outputs, NodeError> {
     let (b, a) = (rgb(before, "before")?, rgb(after, "after")?);
-    if b.width() != a.width() || b.height() != a.height() {
+    if b.width != a.width || b.height != a.height {
         return Err(NodeError::input(
             "after",
             format!(
                 "is {}x{}, `before` is {}x{}",
-                a.width(),
-                a.height(),
-                b.width(),
-                b.height()
+                a.width, a.height, b.width, b.height
             ),
         ));
     }
@@ -364,7 +355,7 @@ fn decompose_pair_run(
         }),
     };
     let run = |m: Method| -> Result<ly::LayerStack, NodeError> {
-        let mut d = ly::Decomposer::new(m, b.width(), b.height()).map_err(ly_err)?;
+        let mut d = ly::Decomposer::new(m, b.width, b.height).map_err(ly_err)?;
         d.push(&b, &a, 0).map_err(ly_err)?;
         Ok(d.finish().stack)
     };
@@ -451,7 +442,7 @@ node! {
         let l = inp.layers;
         let r = range_of(&l.stack, p.from, p.to)?;
         let out = ly::composite_range(&l.stack, &l.base, r).map_err(ly_err)?;
-        Ok(Outputs { image: image_of(&out) })
+        Ok(Outputs { image: image_from_frame(&out) })
     }
 }
 
@@ -597,8 +588,8 @@ fn edit_run(p: &EditParams, l: &Layers) -> Result<edit::Outputs, NodeError> {
             base: l.base.clone(),
             stack: s,
         },
-        before: image_of(&before),
-        after: image_of(&after),
+        before: image_from_frame(&before),
+        after: image_from_frame(&after),
     })
 }
 
@@ -760,12 +751,18 @@ fn xt_slice_run(ctx: &RunCtx, p: &XtParams, seq: &FrameSeq) -> Result<Image, Nod
         ctx.check_cancel()?;
         let f = frame_from_image(&r.frame(i)?, i)?;
         rows.push(
-            RgbImage::from_vec("row", w, 1, f.data[row * w * 3..(row + 1) * w * 3].to_vec())
-                .map_err(ly_err)?,
+            ly::raster_from_vec(
+                "row",
+                w,
+                1,
+                ly::RGB,
+                f.data[row * w * 3..(row + 1) * w * 3].to_vec(),
+            )
+            .map_err(ly_err)?,
         );
     }
     let s = ly::xt_slice_from_frames(&rows, 0).map_err(ly_err)?;
-    Ok(image_of(&s))
+    Ok(image_from_frame(&s))
 }
 
 pub fn register(reg: &mut Registry) {

@@ -15,40 +15,14 @@ pub mod keys;
 pub mod layers;
 
 use inkgraph_graph::value::{Depth, SeqShape, TileSeqWriter};
-use inkgraph_graph::{FrameSeq, Image, NodeError, Registry, RunCtx};
-use inkgraph_timelapse::{Frame, TimeTile, TimelapseError};
+use inkgraph_graph::{FrameSeq, NodeError, Registry, RunCtx};
+use inkgraph_timelapse::{TimeTile, TimelapseError};
+
+pub use crate::convert::{frame_from_image, image_from_frame};
 
 /// Storage depth of intermediate cleaned sequences (16 bits: no visible
 /// quantization between stages, half the bytes of f32).
 pub const STAGE_DEPTH: Depth = Depth::U16;
-
-/// An engine image (RGB or RGBA; alpha dropped) as a kernel frame.
-pub fn frame_from_image(img: &Image, frame: usize) -> Result<Frame, NodeError> {
-    let c = img.channels as usize;
-    if c < 3 {
-        return Err(NodeError::Frame {
-            frame,
-            message: format!("expected RGB frames, found {c} channel(s)"),
-        });
-    }
-    let src = img.f32_cow();
-    let data = if c == 3 {
-        src.into_owned()
-    } else {
-        src.chunks_exact(c)
-            .flat_map(|p| [p[0], p[1], p[2]])
-            .collect()
-    };
-    Frame::new(img.width as usize, img.height as usize, data).map_err(|e| NodeError::Frame {
-        frame,
-        message: e.to_string(),
-    })
-}
-
-/// A kernel frame as an f32 RGB engine image.
-pub fn image_from_frame(f: &Frame) -> Image {
-    Image::from_f32(f.width as u32, f.height as u32, 3, f.data.clone())
-}
 
 /// A kernel error of frame `frame`, or of the node when `None`.
 pub fn tl_err(e: TimelapseError, frame: Option<usize>) -> NodeError {

@@ -14,18 +14,18 @@ use inkgraph_synth::*;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-fn load(p: &Path) -> Image {
+fn load(p: &Path) -> Raster {
     let img = ::image::open(p).unwrap_or_else(|e| panic!("cannot open {}: {e}", p.display()));
-    rgb(Image::from_dynamic(&img))
+    rgb(Raster::from_dynamic(&img))
 }
 
-fn save(img: &Image, p: &Path) {
+fn save(img: &Raster, p: &Path) {
     img.to_dynamic()
         .save(p)
         .unwrap_or_else(|e| panic!("cannot save {}: {e}", p.display()));
 }
 
-fn rgb(img: Image) -> Image {
+fn rgb(img: Raster) -> Raster {
     if img.channels >= 3 {
         img.select_channels(&[0, 1, 2])
     } else {
@@ -33,8 +33,8 @@ fn rgb(img: Image) -> Image {
     }
 }
 
-fn crop(img: &Image, x0: usize, y0: usize, w: usize, h: usize) -> Image {
-    Image::from_fn(w, h, img.channels, |x, y, px| {
+fn crop(img: &Raster, x0: usize, y0: usize, w: usize, h: usize) -> Raster {
+    Raster::from_fn(w, h, img.channels, |x, y, px| {
         px.copy_from_slice(img.pixel(x0 + x, y0 + y))
     })
 }
@@ -73,7 +73,7 @@ fn cpu_seconds() -> f64 {
 }
 
 struct Case {
-    style: Vec<Image>,
+    style: Vec<Raster>,
     guides: Vec<GuidePair>,
     params: StylitParams,
 }
@@ -117,11 +117,11 @@ fn timed(name: &str, runs: usize, c: &Case) -> StylitOutput {
     o
 }
 
-fn generated(w: usize, h: usize, gc: usize, seed: u32) -> (Vec<Image>, Vec<GuidePair>) {
+fn generated(w: usize, h: usize, gc: usize, seed: u32) -> (Vec<Raster>, Vec<GuidePair>) {
     // Smooth multi-channel guides (sines of varying frequency) and a style that depends on them,
     // as 4 guide pairs of 3 channels.
     let guide = |shift: f32, c0: usize| {
-        Image::from_fn(w, h, 3, |x, y, px| {
+        Raster::from_fn(w, h, 3, |x, y, px| {
             for (k, v) in px.iter_mut().enumerate() {
                 let c = c0 + k;
                 let f = 0.004 * (c as f32 + 1.0);
@@ -140,7 +140,7 @@ fn generated(w: usize, h: usize, gc: usize, seed: u32) -> (Vec<Image>, Vec<Guide
         })
         .collect();
     let src0 = &pairs[0].source;
-    let style = Image::from_fn(w, h, 3, |x, y, px| {
+    let style = Raster::from_fn(w, h, 3, |x, y, px| {
         let g = src0.pixel(x, y);
         let n = ((x * 7919 + y * 104729) % 251) as f32 / 251.0;
         px[0] = 0.6 * g[0] + 0.4 * n;
@@ -193,7 +193,7 @@ fn exemplar(data: &Path, name: &str) -> Option<Case> {
                 return case(style, guides, StylitParams::default());
             }
             // ToonSynth's setting on a 512² crop: G_seg (weight 2) + G_app (weight 1), RGB.
-            let c = |i: &Image| crop(i, 149, 300, 512, 512);
+            let c = |i: &Raster| crop(i, 149, 300, 512, 512);
             let guides = [p("Gseg", 2.0), p("Gapp", 1.0)]
                 .into_iter()
                 .map(|g| GuidePair {
@@ -228,7 +228,7 @@ fn exemplar(data: &Path, name: &str) -> Option<Case> {
 }
 
 /// Bar chart of how many source patches are used 0, 1, 2, … times (log scale), `w×h` RGB.
-fn histogram(usage: &[u32], w: usize, h: usize, colour: [f32; 3]) -> Image {
+fn histogram(usage: &[u32], w: usize, h: usize, colour: [f32; 3]) -> Raster {
     let bins = 33usize;
     let mut hist = vec![0u64; bins];
     for &u in usage {
@@ -239,7 +239,7 @@ fn histogram(usage: &[u32], w: usize, h: usize, colour: [f32; 3]) -> Image {
         .map(|&c| ((1 + c) as f64).log10())
         .fold(0.0, f64::max);
     let bw = w / bins;
-    Image::from_fn(w, h, 3, |x, y, px| {
+    Raster::from_fn(w, h, 3, |x, y, px| {
         let b = (x / bw).min(bins - 1);
         let bar = ((1 + hist[b]) as f64).log10() / top * (h - 2) as f64;
         let on = (h - 1 - y) as f64 <= bar && x % bw != bw - 1 && hist[b] > 0;
@@ -255,16 +255,16 @@ fn histogram(usage: &[u32], w: usize, h: usize, colour: [f32; 3]) -> Image {
 }
 
 /// Nearest-neighbour resize to width `w`.
-fn resize(img: &Image, w: usize) -> Image {
+fn resize(img: &Raster, w: usize) -> Raster {
     let h = (img.height * w).div_ceil(img.width);
-    Image::from_fn(w, h, 3, |x, y, px| {
+    Raster::from_fn(w, h, 3, |x, y, px| {
         let (sx, sy) = (x * img.width / w, (y * img.height / h).min(img.height - 1));
         px.copy_from_slice(&img.pixel(sx, sy)[..3]);
     })
 }
 
 /// Columns of images stacked vertically, the columns side by side (white gaps).
-fn sheet(cols: &[Vec<Image>]) -> Image {
+fn sheet(cols: &[Vec<Raster>]) -> Raster {
     let gap = 6;
     let w: usize = cols.iter().map(|c| c[0].width + gap).sum::<usize>() - gap;
     let h = cols
@@ -272,7 +272,7 @@ fn sheet(cols: &[Vec<Image>]) -> Image {
         .map(|c| c.iter().map(|i| i.height + gap).sum::<usize>() - gap)
         .max()
         .unwrap();
-    let mut out = Image::from_fn(w, h, 3, |_, _, p| p.fill(1.0));
+    let mut out = Raster::from_fn(w, h, 3, |_, _, p| p.fill(1.0));
     let mut x0 = 0;
     for col in cols {
         let mut y0 = 0;

@@ -12,7 +12,7 @@
 //! one flat segment colour mix freely, pixels of different segment colours do not.
 
 use crate::error::{check_range, SynthError};
-use crate::image::Image;
+use inkgraph_raster::Raster;
 use rayon::prelude::*;
 
 /// Parameters of [`joint_bilateral`].
@@ -35,10 +35,10 @@ impl Default for BilateralParams {
 
 /// Joint bilateral filter of `input` steered by `guide` (same size, any channel counts).
 pub fn joint_bilateral(
-    input: &Image,
-    guide: &Image,
+    input: &Raster,
+    guide: &Raster,
     params: &BilateralParams,
-) -> Result<Image, SynthError> {
+) -> Result<Raster, SynthError> {
     input.validate("input")?;
     guide.validate("guide")?;
     input.check_same_size("input", guide, "guide")?;
@@ -52,7 +52,7 @@ pub fn joint_bilateral(
         .flat_map(|dy| (-r..=r).map(move |dx| (-((dx * dx + dy * dy) as f32) * inv_s).exp()))
         .collect();
     let side = (2 * r + 1) as usize;
-    let mut out = Image::new(w, h, c);
+    let mut out = Raster::new(w, h, c);
     out.data
         .par_chunks_mut(w * c)
         .enumerate()

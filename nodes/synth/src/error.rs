@@ -1,23 +1,18 @@
 //! The crate's error type: every variant names the input, parameter or frame at fault.
 
+use inkgraph_raster::RasterError;
 use thiserror::Error;
 
 /// Errors of the synthesis kernels. Messages name the offending input or parameter.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum SynthError {
-    /// An image with zero width, height or channels (or data of the wrong length).
+    /// An input raster is empty, malformed, non-finite or of the wrong size (the raster
+    /// crate's error, naming the input).
+    #[error(transparent)]
+    Raster(#[from] RasterError),
+    /// A label buffer whose length does not match the image size.
     #[error("input `{input}` is empty or malformed: {detail}")]
     EmptyImage { input: String, detail: String },
-    /// Two images that must share a size do not.
-    #[error("size mismatch: `{a}` is {aw}x{ah} but `{b}` is {bw}x{bh}")]
-    SizeMismatch {
-        a: String,
-        aw: usize,
-        ah: usize,
-        b: String,
-        bw: usize,
-        bh: usize,
-    },
     /// Two images that must share a channel count do not.
     #[error("channel mismatch: `{a}` has {ac} channels but `{b}` has {bc}")]
     ChannelMismatch {

@@ -15,7 +15,7 @@
 //! Intensities are the input's luminance in `[0, 1]`; borders are clamp-to-edge.
 
 use crate::error::{check_range, SynthError};
-use crate::image::Image;
+use inkgraph_raster::Raster;
 use rayon::prelude::*;
 
 /// Parameters of [`fdog`]. Defaults follow Kang et al. 2007.
@@ -58,17 +58,17 @@ impl Default for FdogParams {
 #[derive(Debug, Clone, PartialEq)]
 pub struct FdogOutput {
     /// Binary line image (1 channel): `0` on lines, `1` elsewhere.
-    pub lines: Image,
+    pub lines: Raster,
     /// The filter response `H` of the last pass (1 channel).
-    pub response: Image,
+    pub response: Raster,
     /// The edge tangent flow, 2 channels `(tx, ty)` (unit length, or zero where flat).
-    pub tangent: Image,
+    pub tangent: Raster,
 }
 
 /// Sobel gradient of a 1-channel image: returns (gx, gy) as a 2-channel image.
-fn sobel(lum: &Image) -> Image {
+fn sobel(lum: &Raster) -> Raster {
     let (w, h) = (lum.width, lum.height);
-    let mut g = Image::new(w, h, 2);
+    let mut g = Raster::new(w, h, 2);
     g.data
         .par_chunks_mut(2 * w)
         .enumerate()
@@ -90,11 +90,11 @@ fn sobel(lum: &Image) -> Image {
 
 /// The edge tangent flow of Kang et al. 2007 (Sec. 3.1): returns `(tangent, ĝ)`.
 pub fn edge_tangent_flow(
-    lum: &Image,
+    lum: &Raster,
     radius: usize,
     iterations: usize,
     eta: f32,
-) -> Result<(Image, Image), SynthError> {
+) -> Result<(Raster, Raster), SynthError> {
     lum.validate("image")?;
     let lum = if lum.channels == 1 {
         lum.clone()
@@ -103,7 +103,7 @@ pub fn edge_tangent_flow(
     };
     let (w, h) = (lum.width, lum.height);
     let g = sobel(&lum);
-    let mut mag = Image::new(w, h, 1);
+    let mut mag = Raster::new(w, h, 1);
     for (m, d) in mag.data.iter_mut().zip(g.data.chunks_exact(2)) {
         *m = (d[0] * d[0] + d[1] * d[1]).sqrt();
     }
@@ -111,7 +111,7 @@ pub fn edge_tangent_flow(
     if mmax > 0.0 {
         mag.data.iter_mut().for_each(|m| *m /= mmax);
     }
-    let mut t = Image::new(w, h, 2);
+    let mut t = Raster::new(w, h, 2);
     for (tv, d) in t.data.chunks_exact_mut(2).zip(g.data.chunks_exact(2)) {
         let n = (d[0] * d[0] + d[1] * d[1]).sqrt();
         if n > 0.0 {
@@ -168,7 +168,7 @@ pub fn edge_tangent_flow(
 }
 
 #[inline]
-fn bilinear(img: &Image, x: f32, y: f32) -> f32 {
+fn bilinear(img: &Raster, x: f32, y: f32) -> f32 {
     let x = x.clamp(0.0, (img.width - 1) as f32);
     let y = y.clamp(0.0, (img.height - 1) as f32);
     let x0 = x.floor() as usize;
@@ -187,7 +187,7 @@ fn gauss(x: f32, s: f32) -> f32 {
 }
 
 /// One FDoG pass over a 1-channel image with a given tangent field: returns `H`.
-fn fdog_response(lum: &Image, t: &Image, p: &FdogParams) -> Image {
+fn fdog_response(lum: &Raster, t: &Raster, p: &FdogParams) -> Raster {
     let (w, h) = (lum.width, lum.height);
     let sigma_s = 1.6 * p.sigma_c;
     let tt = (3.0 * sigma_s).ceil() as isize;
@@ -212,7 +212,7 @@ fn fdog_response(lum: &Image, t: &Image, p: &FdogParams) -> Image {
         let v = t.pixel(xi, yi);
         [v[0], v[1]]
     };
-    let mut out = Image::new(w, h, 1);
+    let mut out = Raster::new(w, h, 1);
     out.data.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
         for (x, o) in row.iter_mut().enumerate() {
             let t0 = [t.pixel(x, y)[0], t.pixel(x, y)[1]];
@@ -247,7 +247,7 @@ fn fdog_response(lum: &Image, t: &Image, p: &FdogParams) -> Image {
 
 /// FDoG line extraction (Kang et al. 2007, Sec. 3): ETF, flow-guided DoG, thresholding, and
 /// optional iterated passes. Accepts any channel count (luminance is used).
-pub fn fdog(img: &Image, params: &FdogParams) -> Result<FdogOutput, SynthError> {
+pub fn fdog(img: &Raster, params: &FdogParams) -> Result<FdogOutput, SynthError> {
     img.validate("image")?;
     check_range("sigma_c", params.sigma_c, 0.1, 100.0)?;
     check_range("sigma_m", params.sigma_m, 0.1, 100.0)?;
@@ -276,8 +276,8 @@ pub fn fdog(img: &Image, params: &FdogParams) -> Result<FdogOutput, SynthError> 
     let (tangent, _) =
         edge_tangent_flow(&lum0, params.etf_radius, params.etf_iterations, params.eta)?;
     let mut lum = lum0.clone();
-    let mut lines = Image::new(img.width, img.height, 1);
-    let mut response = Image::new(img.width, img.height, 1);
+    let mut lines = Raster::new(img.width, img.height, 1);
+    let mut response = Raster::new(img.width, img.height, 1);
     for pass in 0..params.fdog_iterations {
         if pass > 0 {
             for ((l, &a), &b) in lum.data.iter_mut().zip(&lum0.data).zip(&lines.data) {

@@ -5,7 +5,7 @@
 //! Each pass is a fixed-order sum, so results are identical at every thread count.
 
 use crate::error::{check_range, SynthError};
-use crate::image::Image;
+use inkgraph_raster::Raster;
 use rayon::prelude::*;
 
 /// The normalised sampled Gaussian kernel of radius `⌈3σ⌉` (a single `[1.0]` for `σ = 0`).
@@ -25,7 +25,7 @@ pub fn gaussian_kernel(sigma: f32) -> Vec<f32> {
 /// Gaussian blur of every channel with standard deviation `sigma` pixels (`0` copies).
 ///
 /// Separable: a horizontal then a vertical 1D pass with [`gaussian_kernel`], clamp-to-edge borders.
-pub fn gaussian_blur(img: &Image, sigma: f32) -> Result<Image, SynthError> {
+pub fn gaussian_blur(img: &Raster, sigma: f32) -> Result<Raster, SynthError> {
     img.validate("image")?;
     check_range("sigma", sigma, 0.0, 1.0e4)?;
     let k = gaussian_kernel(sigma);
@@ -34,7 +34,7 @@ pub fn gaussian_blur(img: &Image, sigma: f32) -> Result<Image, SynthError> {
     }
     let r = (k.len() / 2) as isize;
     let (w, h, c) = (img.width, img.height, img.channels);
-    let mut tmp = Image::new(w, h, c);
+    let mut tmp = Raster::new(w, h, c);
     tmp.data
         .par_chunks_mut(w * c)
         .enumerate()
@@ -49,7 +49,7 @@ pub fn gaussian_blur(img: &Image, sigma: f32) -> Result<Image, SynthError> {
                 }
             }
         });
-    let mut out = Image::new(w, h, c);
+    let mut out = Raster::new(w, h, c);
     out.data
         .par_chunks_mut(w * c)
         .enumerate()

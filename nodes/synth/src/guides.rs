@@ -8,11 +8,11 @@
 
 use crate::error::{check_range, SynthError};
 use crate::gaussian::gaussian_blur;
-use crate::image::Image;
+use inkgraph_raster::Raster;
 
 /// Blurred stroke mask: channel `channel` of `mask` (1 = stroke) thresholded at 0.5, then
 /// Gaussian-blurred with `sigma` pixels ([`gaussian_blur`], clamp-to-edge). Returns 1 channel.
-pub fn stroke_mask_guide(mask: &Image, channel: usize, sigma: f32) -> Result<Image, SynthError> {
+pub fn stroke_mask_guide(mask: &Raster, channel: usize, sigma: f32) -> Result<Raster, SynthError> {
     mask.validate("mask")?;
     if channel >= mask.channels {
         return Err(SynthError::param(
@@ -22,7 +22,8 @@ pub fn stroke_mask_guide(mask: &Image, channel: usize, sigma: f32) -> Result<Ima
         ));
     }
     check_range("sigma", sigma, 0.0, 1.0e4)?;
-    let bin = Image::from_data(
+    let bin = Raster::from_data(
+        "mask",
         mask.width,
         mask.height,
         1,
@@ -50,14 +51,18 @@ pub fn label_color(label: u32) -> [f32; 3] {
 }
 
 /// Segmentation guide: an RGB image where every pixel takes [`label_color`] of its label.
-pub fn label_color_guide(labels: &[u32], width: usize, height: usize) -> Result<Image, SynthError> {
+pub fn label_color_guide(
+    labels: &[u32],
+    width: usize,
+    height: usize,
+) -> Result<Raster, SynthError> {
     if width == 0 || height == 0 || labels.len() != width * height {
         return Err(SynthError::EmptyImage {
             input: "labels".into(),
             detail: format!("{} labels for a {width}x{height} image", labels.len()),
         });
     }
-    let mut out = Image::new(width, height, 3);
+    let mut out = Raster::new(width, height, 3);
     for (px, &l) in out.data.chunks_exact_mut(3).zip(labels) {
         px.copy_from_slice(&label_color(l));
     }

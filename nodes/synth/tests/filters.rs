@@ -4,10 +4,10 @@ use inkgraph_synth::*;
 use proptest::prelude::*;
 
 /// Naive joint bilateral: direct double-precision evaluation of the documented formula.
-fn naive_bilateral(input: &Image, guide: &Image, ss: f64, si: f64) -> Image {
+fn naive_bilateral(input: &Raster, guide: &Raster, ss: f64, si: f64) -> Raster {
     let (w, h) = (input.width, input.height);
     let r = (3.0 * ss).ceil() as isize;
-    let mut out = Image::new(w, h, input.channels);
+    let mut out = Raster::new(w, h, input.channels);
     for y in 0..h as isize {
         for x in 0..w as isize {
             let mut acc = vec![0.0f64; input.channels];
@@ -40,7 +40,7 @@ fn naive_bilateral(input: &Image, guide: &Image, ss: f64, si: f64) -> Image {
     out
 }
 
-fn max_diff(a: &Image, b: &Image) -> f32 {
+fn max_diff(a: &Raster, b: &Raster) -> f32 {
     a.data
         .iter()
         .zip(&b.data)
@@ -91,12 +91,12 @@ proptest! {
 fn bilateral_respects_guide_edges() {
     // Input: noise. Guide: two flat halves. ToonSynth parameters: no mixing across the halves.
     let (w, h) = (24, 12);
-    let input = Image::from_fn(w, h, 1, |x, _, p| p[0] = if x < w / 2 { 0.2 } else { 0.8 });
-    let guide = Image::from_fn(w, h, 1, |x, _, p| p[0] = if x < w / 2 { 0.0 } else { 1.0 });
+    let input = Raster::from_fn(w, h, 1, |x, _, p| p[0] = if x < w / 2 { 0.2 } else { 0.8 });
+    let guide = Raster::from_fn(w, h, 1, |x, _, p| p[0] = if x < w / 2 { 0.0 } else { 1.0 });
     let out = joint_bilateral(&input, &guide, &BilateralParams::default()).unwrap();
     assert!(max_diff(&out, &input) < 1e-6);
     // With a flat guide it is a plain (normalised) Gaussian: the edge gets smoothed.
-    let flat = Image::new(w, h, 1);
+    let flat = Raster::new(w, h, 1);
     let out = joint_bilateral(&input, &flat, &BilateralParams::default()).unwrap();
     assert!(out.pixel(w / 2 - 1, 5)[0] > 0.3 && out.pixel(w / 2, 5)[0] < 0.7);
 }
@@ -108,14 +108,14 @@ fn gaussian_kernel_is_normalised_and_constant_preserved() {
         assert_eq!(k.len(), 2 * (3.0 * s).ceil() as usize + 1);
         assert!((k.iter().sum::<f32>() - 1.0).abs() < 1e-6);
     }
-    let img = Image::from_fn(9, 7, 3, |_, _, p| p.copy_from_slice(&[0.25, 0.5, 0.75]));
+    let img = Raster::from_fn(9, 7, 3, |_, _, p| p.copy_from_slice(&[0.25, 0.5, 0.75]));
     let b = gaussian_blur(&img, 2.0).unwrap();
     assert!(max_diff(&img, &b) < 1e-6);
     assert!(gaussian_blur(&img, f32::NAN)
         .unwrap_err()
         .to_string()
         .contains("sigma"));
-    assert!(gaussian_blur(&Image::new(0, 3, 1), 1.0)
+    assert!(gaussian_blur(&Raster::new(0, 3, 1), 1.0)
         .unwrap_err()
         .to_string()
         .contains("image"));
@@ -124,7 +124,7 @@ fn gaussian_kernel_is_normalised_and_constant_preserved() {
 // ---------- FDoG ----------
 
 /// Naive FDoG, written directly from Kang et al. 2007's equations in f64.
-fn naive_fdog(img: &Image, p: &FdogParams) -> (Vec<[f64; 2]>, Vec<f64>) {
+fn naive_fdog(img: &Raster, p: &FdogParams) -> (Vec<[f64; 2]>, Vec<f64>) {
     let (w, h) = (img.width as isize, img.height as isize);
     let lum = |x: isize, y: isize| img.pixel_clamped(x, y)[0] as f64;
     let mut grad = vec![[0.0f64; 2]; (w * h) as usize];
@@ -293,7 +293,7 @@ proptest! {
 fn fdog_finds_a_dark_line_and_not_flat_areas() {
     let (w, h) = (48, 48);
     // A dark diagonal line on white.
-    let img = Image::from_fn(w, h, 3, |x, y, p| {
+    let img = Raster::from_fn(w, h, 3, |x, y, p| {
         let d = (x as f32 - y as f32).abs() / 2f32.sqrt();
         let v = if d < 1.0 { 0.0 } else { 1.0 };
         p.copy_from_slice(&[v, v, v]);
@@ -319,7 +319,7 @@ fn fdog_finds_a_dark_line_and_not_flat_areas() {
     let t = out.tangent.pixel(20, 22);
     assert!((t[0] * t[1]) > 0.4, "tangent {t:?}");
     // Flat image: no lines at all.
-    let flat = Image::from_fn(16, 16, 1, |_, _, p| p[0] = 0.5);
+    let flat = Raster::from_fn(16, 16, 1, |_, _, p| p[0] = 0.5);
     let o = fdog(&flat, &FdogParams::default()).unwrap();
     assert!(o.lines.data.iter().all(|&v| v == 1.0));
     assert!(fdog(
@@ -350,7 +350,7 @@ fn guides_builders() {
         .to_string()
         .contains("labels"));
     // Stroke mask guide: threshold then blur.
-    let mask = Image::from_fn(15, 15, 2, |x, _, p| {
+    let mask = Raster::from_fn(15, 15, 2, |x, _, p| {
         p[0] = 0.0;
         p[1] = if x == 7 { 0.9 } else { 0.1 };
     });

@@ -27,7 +27,7 @@ fn identity_reproduces_style() {
             ..small_params()
         };
         let out = stylit(std::slice::from_ref(&style), &guides, &p).unwrap();
-        let q = psnr(&out.image, &style);
+        let q = psnr(&out.image, &style).unwrap();
         assert!(q >= 35.0, "{mode:?}: PSNR {q:.2} dB < 35");
     }
 }
@@ -35,7 +35,7 @@ fn identity_reproduces_style() {
 /// Source: label 1 on the left half, label 6 on the right; target: a disk of label 6 (half the
 /// area, so uniform usage never forces patches across regions) in label 1. Guide weight 2 as
 /// ToonSynth's G_seg.
-fn two_region() -> (Vec<Image>, Vec<GuidePair>, Vec<u32>, Vec<u32>, usize) {
+fn two_region() -> (Vec<Raster>, Vec<GuidePair>, Vec<u32>, Vec<u32>, usize) {
     let (w, h) = (64, 64);
     // Labels 1 and 6: palette colours (128,0,0) and (0,128,128).
     let src_lab: Vec<u32> = (0..w * h)
@@ -52,7 +52,7 @@ fn two_region() -> (Vec<Image>, Vec<GuidePair>, Vec<u32>, Vec<u32>, usize) {
         })
         .collect();
     let n = noise(w, h, 3, 7);
-    let style = Image::from_fn(w, h, 3, |x, y, px| {
+    let style = Raster::from_fn(w, h, 3, |x, y, px| {
         let q = n.pixel(x, y);
         if x >= w / 2 {
             px.copy_from_slice(&[0.1 * q[0], 0.2 * q[1], 0.6 + 0.4 * q[2]]);
@@ -96,8 +96,8 @@ fn guide_dominance_on_segmentation() {
 #[test]
 fn uniformity_spreads_patch_usage() {
     let (w, h) = (64, 64);
-    let src = Image::from_fn(w, h, 1, |x, _, px| px[0] = x as f32 / w as f32);
-    let tgt = Image::from_fn(w, h, 1, |_, _, px| px[0] = 0.5);
+    let src = Raster::from_fn(w, h, 1, |x, _, px| px[0] = x as f32 / w as f32);
+    let tgt = Raster::from_fn(w, h, 1, |_, _, px| px[0] = 0.5);
     let style = vec![noise(w, h, 3, 3)];
     let guides = vec![GuidePair {
         source: src,
@@ -193,7 +193,7 @@ fn target_may_differ_in_size_from_source() {
 #[test]
 fn multiple_style_images_and_channels_are_concatenated() {
     let style = smooth_texture(32, 32, 9);
-    let alpha = Image::from_fn(32, 32, 1, |x, _, p| p[0] = if x < 16 { 1.0 } else { 0.0 });
+    let alpha = Raster::from_fn(32, 32, 1, |x, _, p| p[0] = if x < 16 { 1.0 } else { 0.0 });
     let g = position_guide(32, 32);
     let guides = vec![GuidePair {
         source: g.clone(),
@@ -203,10 +203,10 @@ fn multiple_style_images_and_channels_are_concatenated() {
     let out = stylit(&[style.clone(), alpha.clone()], &guides, &small_params()).unwrap();
     assert_eq!(out.image.channels, 4);
     let a_out = out.image.select_channels(&[3]);
-    assert!(psnr(&a_out, &alpha) > 25.0);
+    assert!(psnr(&a_out, &alpha).unwrap() > 25.0);
 }
 
-fn err_of(style: &[Image], guides: &[GuidePair], p: &StylitParams) -> String {
+fn err_of(style: &[Raster], guides: &[GuidePair], p: &StylitParams) -> String {
     stylit(style, guides, p).unwrap_err().to_string()
 }
 
@@ -214,7 +214,7 @@ fn err_of(style: &[Image], guides: &[GuidePair], p: &StylitParams) -> String {
 fn bad_inputs_give_clear_errors() {
     let style = vec![smooth_texture(32, 32, 1)];
     let g = position_guide(32, 32);
-    let pair = |s: Image, t: Image| GuidePair {
+    let pair = |s: Raster, t: Raster| GuidePair {
         source: s,
         target: t,
         weight: 1.0,
@@ -243,7 +243,7 @@ fn bad_inputs_give_clear_errors() {
         "{e}"
     );
     // Source and target guide of one pair with different channel counts.
-    let e = err_of(&style, &[pair(g.clone(), Image::new(32, 32, 3))], &p);
+    let e = err_of(&style, &[pair(g.clone(), Raster::new(32, 32, 3))], &p);
     assert!(
         e.contains("guides[0].source") && e.contains("guides[0].target"),
         "{e}"
@@ -277,9 +277,9 @@ fn bad_inputs_give_clear_errors() {
     );
     assert!(e.contains("patch_size") && e.contains("target"), "{e}");
     // Empty images.
-    let e = err_of(&[Image::new(0, 0, 3)], &[pair(g.clone(), g.clone())], &p);
+    let e = err_of(&[Raster::new(0, 0, 3)], &[pair(g.clone(), g.clone())], &p);
     assert!(e.contains("style[0]"), "{e}");
-    let e = err_of(&style, &[pair(g.clone(), Image::new(0, 5, 2))], &p);
+    let e = err_of(&style, &[pair(g.clone(), Raster::new(0, 5, 2))], &p);
     assert!(e.contains("guides[0].target"), "{e}");
     // Missing lists, NaN weight and params.
     assert!(err_of(&[], &[pair(g.clone(), g.clone())], &p).contains("style"));
@@ -319,11 +319,11 @@ fn sequence_blur_controls_flicker() {
     // Appearance guide: smooth shading; each target frame adds fresh high-frequency noise
     // (the frame-to-frame change that causes flicker).
     let shade = |x: usize, y: usize| 0.5 + 0.4 * ((x as f32 * 0.15).sin() * (y as f32 * 0.1).cos());
-    let src_app = Image::from_fn(w, h, 1, |x, y, p| p[0] = shade(x, y));
-    let frames: Vec<Vec<Image>> = (0..3)
+    let src_app = Raster::from_fn(w, h, 1, |x, y, p| p[0] = shade(x, y));
+    let frames: Vec<Vec<Raster>> = (0..3)
         .map(|f| {
             let n = noise(w, h, 1, 100 + f);
-            let app = Image::from_fn(w, h, 1, |x, y, p| {
+            let app = Raster::from_fn(w, h, 1, |x, y, p| {
                 p[0] = shade(x, y) + 0.3 * (n.pixel(x, y)[0] - 0.5)
             });
             vec![base.clone(), app]
@@ -382,7 +382,7 @@ fn texbynum_patch_energy_per_mode() {
         return;
     };
     let load = |n: &str| {
-        let i = Image::from_dynamic(&::image::open(dir.join(n)).unwrap());
+        let i = Raster::from_dynamic(&::image::open(dir.join(n)).unwrap());
         i.select_channels(&[0, 1, 2])
     };
     let style = vec![load("source_photo.png")];

@@ -27,7 +27,7 @@ fn main() -> Result<()> {
         ..Default::default()
     })?;
     let t0 = Instant::now();
-    let obs: Vec<Frame> = (0..frames)
+    let obs: Vec<Raster> = (0..frames)
         .map(|t| g.frame(t).map(|x| x.0))
         .collect::<Result<_>>()?;
     let rate = |name: &str, secs: f64, n: usize| {
@@ -42,7 +42,7 @@ fn main() -> Result<()> {
     // stage 1
     let t0 = Instant::now();
     let mut cc = AdjacentColorCorrector::new();
-    let corrected: Vec<Frame> = obs.iter().map(|f| cc.push(f)).collect::<Result<_>>()?;
+    let corrected: Vec<Raster> = obs.iter().map(|f| cc.push(f)).collect::<Result<_>>()?;
     rate(
         "1 adjacent colour correction",
         t0.elapsed().as_secs_f64(),
@@ -82,7 +82,7 @@ fn main() -> Result<()> {
         masks.len(),
         t0.elapsed().as_secs_f64()
     );
-    let images: Vec<Frame> = keys.iter().map(|k| k.image.clone()).collect();
+    let images: Vec<Raster> = keys.iter().map(|k| k.image.clone()).collect();
     let ctx = TemporalContext {
         schedule: &sched,
         keyframes: &images,

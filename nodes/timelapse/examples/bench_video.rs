@@ -227,7 +227,7 @@ fn main() -> Result<()> {
         ..Default::default()
     });
     let mut dec = ly::Decomposer::new(method, size, size).expect("decomposer");
-    let mut before: Option<ly::RgbImage<f32>> = None;
+    let mut before: Option<ly::Raster> = None;
     let (mut decompose_s, mut checksum) = (0.0f64, 0xcbf2_9ce4_8422_2325u64);
     let mut meter = Meter::new();
     let mut buf = vec![0u8; frame_bytes];
@@ -243,13 +243,13 @@ fn main() -> Result<()> {
                         path: "input".into(),
                         message: e.to_string(),
                     })?;
-                Frame::new(size, size, buf.iter().map(|&b| b as f32 / 255.0).collect())
+                new_frame(size, size, buf.iter().map(|&b| b as f32 / 255.0).collect())
             }
             None => {
                 // generate a batch of frames in parallel (frames are independent)
                 if pending.is_empty() {
                     let end = (t + GEN_BATCH).min(n);
-                    let batch: Vec<Frame> = (t..end)
+                    let batch: Vec<Raster> = (t..end)
                         .into_par_iter()
                         .map(|i| g.frame(i).map(|x| x.0))
                         .collect::<Result<_>>()?;
@@ -269,7 +269,7 @@ fn main() -> Result<()> {
                 // L0 may undershoot [0, 1] by a little; the decomposition needs [0, 1] (the
                 // graph's 16-bit stage storage clamps the same way)
                 let data = cleaned.data.iter().map(|v| v.clamp(0.0, 1.0)).collect();
-                let after = ly::RgbImage::from_vec("cleaned", size, size, data).expect("frame");
+                let after = ly::raster_from_vec("cleaned", size, size, 3, data).expect("frame");
                 if let Some(b) = &before {
                     dec.push(b, &after, t - 1).expect("decompose");
                 }

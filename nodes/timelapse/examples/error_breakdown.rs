@@ -72,12 +72,12 @@ fn main() -> Result<()> {
     let n = obs.len();
     let np = obs[0].pixels();
     // oracle: latest visible truth (unoccluded and unshadowed)
-    let mut last: Vec<[f32; 3]> = (0..np).map(|p| truth[0].rgb(p)).collect();
+    let mut last: Vec<[f32; 3]> = (0..np).map(|p| truth[0].px::<3>(p)).collect();
     let mut oracle = vec![];
     for t in 0..n {
         for p in 0..np {
             if !occ[t][p] && sh[t][p] == 0.0 {
-                last[p] = truth[t].rgb(p);
+                last[p] = truth[t].px::<3>(p);
             }
         }
         let mut f = truth[t].clone();
@@ -93,7 +93,8 @@ fn main() -> Result<()> {
     let mut cnt = [0usize; 4];
     for t in 0..n {
         for p in 0..np {
-            let changed = (t.saturating_sub(3)..t).any(|u| truth[u].rgb(p) != truth[t].rgb(p));
+            let changed =
+                (t.saturating_sub(3)..t).any(|u| truth[u].px::<3>(p) != truth[t].px::<3>(p));
             let c = if occ[t][p] {
                 0
             } else if sh[t][p] > 0.0 {
@@ -125,7 +126,7 @@ fn main() -> Result<()> {
     let mut moved = 0usize;
     for t in 0..n {
         for p in 0..np {
-            if t > 0 && truth[t - 1].rgb(p) != truth[t].rgb(p) {
+            if t > 0 && truth[t - 1].px::<3>(p) != truth[t].px::<3>(p) {
                 since[p] = 0;
             } else if since[p] != usize::MAX {
                 since[p] += 1;

@@ -35,11 +35,11 @@ fn main() -> Result<()> {
                     stroke_radius: size as f32 / 24.0,
                     ..Default::default()
                 })?;
-                let frames: Vec<Frame> = (0..g.frames())
+                let frames: Vec<Raster> = (0..g.frames())
                     .map(|t| g.frame(t).map(|f| f.0))
                     .collect::<Result<_>>()?;
                 let mut cc = AdjacentColorCorrector::new();
-                let corrected: Vec<Frame> =
+                let corrected: Vec<Raster> =
                     frames.iter().map(|f| cc.push(f)).collect::<Result<_>>()?;
                 let noise = estimate_noise(frames.len(), |t| Ok(frames[t].clone()))?;
                 let labs: Vec<Vec<f32>> = corrected

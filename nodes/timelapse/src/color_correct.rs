@@ -9,7 +9,8 @@
 use rayon::prelude::*;
 
 use crate::error::{check_range, Result, TimelapseError};
-use crate::frame::Frame;
+use crate::frame::{check_frame_size, validate_frame};
+use inkgraph_raster::Raster;
 
 /// Ridge scale τ (colour units) of the gain fit: spreads of selected values well above
 /// τ = 0.02 give (nearly) the plain least-squares gain; spreads below it pull the gain
@@ -40,21 +41,21 @@ impl ChannelGains {
 /// result) is deterministic. The gain is regularised towards 1 with weight `N·τ²`
 /// ([`GAIN_RIDGE_TAU`]; our addition: on a blank canvas the plain fit would regress on
 /// noise only and crush the contrast).
-pub fn fit_channel_gains(reference: &Frame, current: &Frame) -> Result<ChannelGains> {
+pub fn fit_channel_gains(reference: &Raster, current: &Raster) -> Result<ChannelGains> {
     fit_channel_gains_ridge(reference, current, GAIN_RIDGE_TAU)
 }
 
 /// [`fit_channel_gains`] with an explicit ridge scale `tau` (`0` = the plain least
 /// squares of the paper).
 pub fn fit_channel_gains_ridge(
-    reference: &Frame,
-    current: &Frame,
+    reference: &Raster,
+    current: &Raster,
     tau: f64,
 ) -> Result<ChannelGains> {
     check_range("gain_ridge_tau", tau, 0.0, 1.0, "[0, 1]")?;
-    reference.validate(0)?;
-    current.validate(1)?;
-    current.check_size(1, reference.width, reference.height)?;
+    validate_frame(reference, 0)?;
+    validate_frame(current, 1)?;
+    check_frame_size(current, 1, reference.width, reference.height)?;
     let n = reference.pixels();
     let lo = n / 8;
     let hi = (n / 4).max(lo + 1).min(n);
@@ -167,7 +168,7 @@ fn rank_element(keys: &[u32], top: &[u32], r: usize) -> (u32, usize) {
 }
 
 /// Applies a gain/offset correction: `clamp(g·v + o, 0, 1)` per channel.
-pub fn apply_channel_gains(frame: &Frame, gains: &ChannelGains) -> Frame {
+pub fn apply_channel_gains(frame: &Raster, gains: &ChannelGains) -> Raster {
     let mut out = frame.clone();
     out.data.par_chunks_mut(3 * 4096).for_each(|chunk| {
         for px in chunk.chunks_exact_mut(3) {
@@ -193,7 +194,7 @@ impl ChannelGains {
 /// Holds one frame.
 #[derive(Debug)]
 pub struct AdjacentColorCorrector {
-    prev: Option<Frame>,
+    prev: Option<Raster>,
     index: usize,
     tau: f64,
 }
@@ -224,12 +225,12 @@ impl AdjacentColorCorrector {
     }
 
     /// Feeds the next frame; returns it corrected (frame 0 passes unchanged).
-    pub fn push(&mut self, frame: &Frame) -> Result<Frame> {
-        frame.validate(self.index)?;
+    pub fn push(&mut self, frame: &Raster) -> Result<Raster> {
+        validate_frame(frame, self.index)?;
         let out = match &self.prev {
             None => frame.clone(),
             Some(prev) => {
-                frame.check_size(self.index, prev.width, prev.height)?;
+                check_frame_size(frame, self.index, prev.width, prev.height)?;
                 let g = fit_channel_gains_ridge(prev, frame, self.tau)
                     .map_err(|e| reindex(e, self.index))?;
                 apply_channel_gains(frame, &g)
@@ -254,7 +255,7 @@ impl AdjacentColorCorrector {
 /// is then brought to the colours of frame 0. Keyframes must be set in video order.
 #[derive(Debug)]
 pub struct KeyframeColorCorrector {
-    keyframe: Option<Frame>,
+    keyframe: Option<Raster>,
     index: usize,
     tau: f64,
 }
@@ -289,12 +290,10 @@ impl KeyframeColorCorrector {
     /// corrected against the previous keyframe first (the chain above); a keyframe that
     /// cannot be fitted (size mismatch, non-finite values) is kept as given, and the
     /// error is reported by the next [`KeyframeColorCorrector::push`].
-    pub fn set_keyframe(&mut self, keyframe: Frame) {
+    pub fn set_keyframe(&mut self, keyframe: Raster) {
         let chained = match &self.keyframe {
             Some(prev)
-                if keyframe
-                    .check_size(self.index, prev.width, prev.height)
-                    .is_ok() =>
+                if check_frame_size(&keyframe, self.index, prev.width, prev.height).is_ok() =>
             {
                 match fit_channel_gains_ridge(prev, &keyframe, self.tau) {
                     Ok(g) => apply_channel_gains(&keyframe, &g),
@@ -307,12 +306,12 @@ impl KeyframeColorCorrector {
     }
 
     /// The current reference keyframe, corrected to the colours of the first one.
-    pub fn keyframe(&self) -> Option<&Frame> {
+    pub fn keyframe(&self) -> Option<&Raster> {
         self.keyframe.as_ref()
     }
 
     /// Feeds the next frame; returns it corrected against the current keyframe.
-    pub fn push(&mut self, frame: &Frame) -> Result<Frame> {
+    pub fn push(&mut self, frame: &Raster) -> Result<Raster> {
         let key = self
             .keyframe
             .as_ref()
@@ -331,9 +330,14 @@ impl KeyframeColorCorrector {
 /// The stage-3 correction of frame `index` against its (chained) reference keyframe
 /// `key` with ridge scale `tau`: what [`KeyframeColorCorrector::push`] applies. Stateless,
 /// so the frames of a video can be fitted in parallel once the keyframe chain is known.
-pub fn keyframe_gains(key: &Frame, frame: &Frame, index: usize, tau: f64) -> Result<ChannelGains> {
-    frame.validate(index)?;
-    frame.check_size(index, key.width, key.height)?;
+pub fn keyframe_gains(
+    key: &Raster,
+    frame: &Raster,
+    index: usize,
+    tau: f64,
+) -> Result<ChannelGains> {
+    validate_frame(frame, index)?;
+    check_frame_size(frame, index, key.width, key.height)?;
     fit_channel_gains_ridge(key, frame, tau).map_err(|e| reindex(e, index))
 }
 
@@ -341,14 +345,14 @@ pub fn keyframe_gains(key: &Frame, frame: &Frame, index: usize, tau: f64) -> Res
 /// corrected against corrected keyframe `k−1` with ridge scale `tau` (see
 /// [`KeyframeColorCorrector`]). These are the keyframe images the later stages (masks,
 /// interpolation) should use.
-pub fn chain_keyframes(keyframes: &[Frame], tau: f64) -> Result<Vec<Frame>> {
-    let mut out: Vec<Frame> = Vec::with_capacity(keyframes.len());
+pub fn chain_keyframes(keyframes: &[Raster], tau: f64) -> Result<Vec<Raster>> {
+    let mut out: Vec<Raster> = Vec::with_capacity(keyframes.len());
     for (k, f) in keyframes.iter().enumerate() {
-        f.validate(k)?;
+        validate_frame(f, k)?;
         let c = match out.last() {
             None => f.clone(),
             Some(prev) => {
-                f.check_size(k, prev.width, prev.height)?;
+                check_frame_size(f, k, prev.width, prev.height)?;
                 let g = fit_channel_gains_ridge(prev, f, tau).map_err(|e| reindex(e, k))?;
                 apply_channel_gains(f, &g)
             }

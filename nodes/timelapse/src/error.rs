@@ -17,6 +17,9 @@ pub enum TimelapseError {
         width: usize,
         height: usize,
     },
+    /// A frame is not RGB (a frame is a 3-channel raster).
+    #[error("frame {frame}: {channels} channel(s), expected 3 (RGB)")]
+    Channels { frame: usize, channels: usize },
     /// A frame's size differs from the first frame's.
     #[error("frame {frame}: size {width}x{height} differs from the expected {expected_width}x{expected_height}")]
     SizeMismatch {

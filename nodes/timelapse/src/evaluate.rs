@@ -2,9 +2,9 @@
 //! tests and the `clean_report` example).
 
 use crate::error::{Result, TimelapseError};
-use crate::frame::Frame;
 use crate::lab::{lab8_distance, lab8_from_rgb};
 use crate::metrics::psnr;
+use inkgraph_raster::Raster;
 
 /// Figures of one cleaned video against the clean ground truth.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -30,9 +30,9 @@ pub struct Evaluation {
 /// Compares `cleaned` with `truth` frame by frame; `occluders[t]` is the occluder mask of
 /// frame `t`, `observed[t]` the input, `still_runs` the keyframe runs.
 pub fn evaluate(
-    cleaned: &[Frame],
-    truth: &[Frame],
-    observed: &[Frame],
+    cleaned: &[Raster],
+    truth: &[Raster],
+    observed: &[Raster],
     occluders: &[Vec<bool>],
     still_runs: &[(usize, usize)],
     survive_lab: f32,
@@ -49,7 +49,7 @@ pub fn evaluate(
             ),
         });
     }
-    let cat = |fs: &mut dyn Iterator<Item = &Frame>| {
+    let cat = |fs: &mut dyn Iterator<Item = &Raster>| {
         fs.flat_map(|f| f.data.iter().copied())
             .collect::<Vec<f32>>()
     };
@@ -73,13 +73,13 @@ pub fn evaluate(
             if !occ {
                 continue;
             }
-            let gt = lab8_from_rgb(truth[t].rgb(p));
-            let ob = lab8_from_rgb(observed[t].rgb(p));
+            let gt = lab8_from_rgb(truth[t].px::<3>(p));
+            let ob = lab8_from_rgb(observed[t].px::<3>(p));
             if lab8_distance(ob, gt) <= survive_lab {
                 continue; // occluder indistinguishable from the canvas here
             }
             total += 1;
-            let cl = lab8_from_rgb(cleaned[t].rgb(p));
+            let cl = lab8_from_rgb(cleaned[t].px::<3>(p));
             if lab8_distance(cl, gt) > survive_lab {
                 wrong += 1;
                 if lab8_distance(cl, ob) <= survive_lab {

@@ -1,105 +1,79 @@
-//! Frame (frame-major, interleaved RGB) and time tile (pixel-major) data layouts.
+//! Frame (frame-major, interleaved RGB: a 3-channel [`Raster`]) and time tile
+//! (pixel-major) data layouts.
 
+use inkgraph_raster::Raster;
 use rayon::prelude::*;
 
 use crate::error::{Result, TimelapseError};
 
-/// One video frame: interleaved RGB `f32` in `[0, 1]`, row-major, `width*height*3` floats.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Frame {
-    /// Width in pixels.
-    pub width: usize,
-    /// Height in pixels.
-    pub height: usize,
-    /// `data[(y*width + x)*3 + c]`, channel order R, G, B.
-    pub data: Vec<f32>,
+/// Wraps an interleaved RGB buffer as a frame (a 3-channel [`Raster`] in `[0, 1]`,
+/// `data[(y*width + x)*3 + c]`, channel order R, G, B) and checks it; errors name frame 0.
+pub fn new_frame(width: usize, height: usize, data: Vec<f32>) -> Result<Raster> {
+    let f = Raster {
+        width,
+        height,
+        channels: 3,
+        data,
+    };
+    validate_frame(&f, 0)?;
+    Ok(f)
 }
 
-impl Frame {
-    /// Builds a frame and checks its buffer length. `index` is only used in the error.
-    pub fn new(width: usize, height: usize, data: Vec<f32>) -> Result<Self> {
-        let f = Frame {
-            width,
-            height,
-            data,
-        };
-        f.validate(0)?;
-        Ok(f)
+/// Checks that `f` is a frame: 3 channels, non-empty size, buffer length and finite
+/// values; errors name frame `index`.
+pub fn validate_frame(f: &Raster, index: usize) -> Result<()> {
+    if f.width == 0 || f.height == 0 {
+        return Err(TimelapseError::Empty {
+            what: "frame has zero width or height",
+        });
     }
+    if f.channels != 3 {
+        return Err(TimelapseError::Channels {
+            frame: index,
+            channels: f.channels,
+        });
+    }
+    let expected = f.width * f.height * 3;
+    if f.data.len() != expected {
+        return Err(TimelapseError::BadBuffer {
+            frame: index,
+            len: f.data.len(),
+            expected,
+            width: f.width,
+            height: f.height,
+        });
+    }
+    if let Some(i) = f.data.iter().position(|v| !v.is_finite()) {
+        return Err(TimelapseError::NonFinite {
+            frame: index,
+            pixel: i / 3,
+        });
+    }
+    Ok(())
+}
 
-    /// A frame filled with one colour.
-    pub fn filled(width: usize, height: usize, rgb: [f32; 3]) -> Self {
-        let mut data = Vec::with_capacity(width * height * 3);
-        for _ in 0..width * height {
-            data.extend_from_slice(&rgb);
-        }
-        Frame {
-            width,
-            height,
-            data,
-        }
+/// Checks that frame `f` (number `index`) has the size `(w, h)`.
+pub fn check_frame_size(f: &Raster, index: usize, w: usize, h: usize) -> Result<()> {
+    if f.width != w || f.height != h {
+        return Err(TimelapseError::SizeMismatch {
+            frame: index,
+            width: f.width,
+            height: f.height,
+            expected_width: w,
+            expected_height: h,
+        });
     }
-
-    /// Number of pixels.
-    pub fn pixels(&self) -> usize {
-        self.width * self.height
-    }
-
-    /// RGB of pixel `p` (row-major index).
-    #[inline]
-    pub fn rgb(&self, p: usize) -> [f32; 3] {
-        [self.data[3 * p], self.data[3 * p + 1], self.data[3 * p + 2]]
-    }
-
-    /// Checks non-empty size, buffer length and finiteness; errors name frame `index`.
-    pub fn validate(&self, index: usize) -> Result<()> {
-        if self.width == 0 || self.height == 0 {
-            return Err(TimelapseError::Empty {
-                what: "frame has zero width or height",
-            });
-        }
-        let expected = self.width * self.height * 3;
-        if self.data.len() != expected {
-            return Err(TimelapseError::BadBuffer {
-                frame: index,
-                len: self.data.len(),
-                expected,
-                width: self.width,
-                height: self.height,
-            });
-        }
-        if let Some(i) = self.data.iter().position(|v| !v.is_finite()) {
-            return Err(TimelapseError::NonFinite {
-                frame: index,
-                pixel: i / 3,
-            });
-        }
-        Ok(())
-    }
-
-    /// Checks this frame (number `index`) has the size `(w, h)`.
-    pub fn check_size(&self, index: usize, w: usize, h: usize) -> Result<()> {
-        if self.width != w || self.height != h {
-            return Err(TimelapseError::SizeMismatch {
-                frame: index,
-                width: self.width,
-                height: self.height,
-                expected_width: w,
-                expected_height: h,
-            });
-        }
-        Ok(())
-    }
+    Ok(())
 }
 
 /// Validates a whole in-memory video: non-empty, equal sizes, finite values.
-pub fn validate_video(frames: &[Frame]) -> Result<()> {
+pub fn validate_video(frames: &[Raster]) -> Result<()> {
     let first = frames.first().ok_or(TimelapseError::Empty {
         what: "video has no frames",
     })?;
     for (i, f) in frames.iter().enumerate() {
-        f.check_size(i, first.width, first.height)?;
-        f.validate(i)?;
+        check_frame_size(f, i, first.width, first.height)?;
+        validate_frame(f, i)?;
     }
     Ok(())
 }
@@ -164,15 +138,15 @@ impl TimeTile {
     /// Checks the frames' sizes and the finiteness of the gathered samples only (not of
     /// the whole video, which would make tiling quadratic). Blocks of 64 pixels are
     /// gathered in parallel, frame by frame, so reads stay sequential within a frame.
-    pub fn gather(frames: &[Frame], pixel_ids: &[usize]) -> Result<Self> {
+    pub fn gather(frames: &[Raster], pixel_ids: &[usize]) -> Result<Self> {
         let first = frames.first().ok_or(TimelapseError::Empty {
             what: "video has no frames",
         })?;
         for (i, f) in frames.iter().enumerate() {
-            f.check_size(i, first.width, first.height)?;
+            check_frame_size(f, i, first.width, first.height)?;
             let expected = f.width * f.height * 3;
-            if f.data.len() != expected || expected == 0 {
-                f.validate(i)?; // reports the empty frame or the bad buffer
+            if f.data.len() != expected || expected == 0 || f.channels != 3 {
+                validate_frame(f, i)?; // reports the empty frame or the bad buffer
             }
         }
         let n = first.pixels();
@@ -205,7 +179,7 @@ impl TimeTile {
 
     /// Writes this tile back into frame-major frames (pixel-major → frame-major), frames
     /// in parallel.
-    pub fn scatter(&self, frames: &mut [Frame]) -> Result<()> {
+    pub fn scatter(&self, frames: &mut [Raster]) -> Result<()> {
         if frames.len() != self.frames {
             return Err(TimelapseError::Inconsistent {
                 what: format!(

@@ -12,7 +12,8 @@
 use rayon::prelude::*;
 
 use crate::error::{check_range, Result, TimelapseError};
-use crate::frame::Frame;
+use crate::frame::{check_frame_size, validate_frame};
+use inkgraph_raster::{median_filter_u8, Raster};
 
 /// Parameters of the illumination division.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -64,62 +65,20 @@ pub struct IlluminationMap {
     pub data: Vec<f32>,
 }
 
-/// Median filter of one 8-bit channel with a square window and replicated border
-/// (Huang's sliding histogram). Returns the 8-bit medians.
-pub fn median_filter_u8(src: &[u8], width: usize, height: usize, window: usize) -> Vec<u8> {
-    let r = (window / 2) as isize;
-    let count = window * window;
-    let rank = count / 2; // 0-based rank of the median
-    let clampx = |x: isize| x.clamp(0, width as isize - 1) as usize;
-    let clampy = |y: isize| y.clamp(0, height as isize - 1) as usize;
-    let mut out = vec![0u8; width * height];
-    out.par_chunks_mut(width).enumerate().for_each(|(y, row)| {
-        let mut hist = [0u32; 256];
-        for dy in -r..=r {
-            let yy = clampy(y as isize + dy);
-            for dx in -r..=r {
-                hist[src[yy * width + clampx(dx)] as usize] += 1;
-            }
-        }
-        let find = |hist: &[u32; 256]| -> u8 {
-            let mut acc = 0usize;
-            for (v, &h) in hist.iter().enumerate() {
-                acc += h as usize;
-                if acc > rank {
-                    return v as u8;
-                }
-            }
-            255
-        };
-        row[0] = find(&hist);
-        for x in 1..width {
-            let xo = clampx(x as isize - 1 - r);
-            let xn = clampx(x as isize + r);
-            for dy in -r..=r {
-                let yy = clampy(y as isize + dy);
-                hist[src[yy * width + xo] as usize] -= 1;
-                hist[src[yy * width + xn] as usize] += 1;
-            }
-            row[x] = find(&hist);
-        }
-    });
-    out
-}
-
 /// `M(p)` from the first frame (see the module doc).
 pub fn illumination_from_first_frame(
-    first: &Frame,
+    first: &Raster,
     params: &IlluminationParams,
 ) -> Result<IlluminationMap> {
     params.validate()?;
-    first.validate(0)?;
+    validate_frame(first, 0)?;
     let (w, h) = (first.width, first.height);
     let mut m = vec![0.0f32; w * h];
     for c in 0..3 {
         let ch: Vec<u8> = (0..w * h)
             .map(|p| (first.data[3 * p + c].clamp(0.0, 1.0) * 255.0).round() as u8)
             .collect();
-        let med = median_filter_u8(&ch, w, h, params.window);
+        let med = median_filter_u8(&ch, w, h, params.window / 2);
         for (mv, &v) in m.iter_mut().zip(&med) {
             *mv = mv.max(v as f32 / 255.0);
         }
@@ -151,9 +110,9 @@ impl AlbedoScale {
     }
 
     /// Feeds one frame.
-    pub fn push(&mut self, frame: &Frame, map: &IlluminationMap) -> Result<()> {
-        frame.validate(self.index)?;
-        frame.check_size(self.index, map.width, map.height)?;
+    pub fn push(&mut self, frame: &Raster, map: &IlluminationMap) -> Result<()> {
+        validate_frame(frame, self.index)?;
+        check_frame_size(frame, self.index, map.width, map.height)?;
         let mx = frame
             .data
             .par_chunks(3 * 4096)
@@ -214,9 +173,13 @@ impl Default for AlbedoScale {
 }
 
 /// `albedo = clamp(ρ F / M, 0, 1)` for one frame.
-pub fn albedo_from_frame(frame: &Frame, map: &IlluminationMap, reflectance: f32) -> Result<Frame> {
-    frame.validate(0)?;
-    frame.check_size(0, map.width, map.height)?;
+pub fn albedo_from_frame(
+    frame: &Raster,
+    map: &IlluminationMap,
+    reflectance: f32,
+) -> Result<Raster> {
+    validate_frame(frame, 0)?;
+    check_frame_size(frame, 0, map.width, map.height)?;
     let mut out = frame.clone();
     out.data
         .par_chunks_mut(3 * 4096)

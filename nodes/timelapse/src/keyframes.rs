@@ -9,8 +9,9 @@
 use rayon::prelude::*;
 
 use crate::error::{check_range, Result, TimelapseError};
-use crate::frame::Frame;
+use crate::frame::{check_frame_size, validate_frame};
 use crate::lab::{lab8_distance, lab8_image_from_rgb};
+use inkgraph_raster::Raster;
 
 /// Parameters of keyframe detection (paper defaults: 10, 50, 4).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -69,7 +70,7 @@ pub struct Keyframe {
     /// Last frame of the still run (inclusive).
     pub end: usize,
     /// Per-pixel average of the run.
-    pub image: Frame,
+    pub image: Raster,
 }
 
 /// Counts pixels whose Lab8 distance between two Lab8 images exceeds `threshold`.
@@ -93,7 +94,7 @@ pub fn count_differing(a_lab: &[f32], b_lab: &[f32], threshold: f32) -> usize {
 #[derive(Debug)]
 pub struct KeyframeDetector {
     params: KeyframeParams,
-    prev: Option<(Frame, Vec<f32>)>,
+    prev: Option<(Raster, Vec<f32>)>,
     run_start: usize,
     run_len: usize,
     sum: Vec<f64>,
@@ -116,21 +117,21 @@ impl KeyframeDetector {
 
     /// Feeds the next frame (in order). Returns a keyframe when this frame ends a long
     /// enough still run.
-    pub fn push(&mut self, frame: &Frame) -> Result<Option<Keyframe>> {
-        frame.validate(self.index)?;
+    pub fn push(&mut self, frame: &Raster) -> Result<Option<Keyframe>> {
+        validate_frame(frame, self.index)?;
         let lab = lab8_image_from_rgb(&frame.data);
         self.push_checked(frame, lab)
     }
 
     /// [`KeyframeDetector::push`] with the frame's Lab8 image already converted
     /// ([`lab8_image_from_rgb`]), so the conversions of many frames can run in parallel.
-    pub fn push_with_lab(&mut self, frame: &Frame, lab: Vec<f32>) -> Result<Option<Keyframe>> {
-        frame.validate(self.index)?;
+    pub fn push_with_lab(&mut self, frame: &Raster, lab: Vec<f32>) -> Result<Option<Keyframe>> {
+        validate_frame(frame, self.index)?;
         self.push_checked(frame, lab)
     }
 
     /// The detector step for a validated frame and its Lab8 image.
-    fn push_checked(&mut self, frame: &Frame, lab: Vec<f32>) -> Result<Option<Keyframe>> {
+    fn push_checked(&mut self, frame: &Raster, lab: Vec<f32>) -> Result<Option<Keyframe>> {
         let i = self.index;
         if lab.len() != frame.data.len() {
             return Err(TimelapseError::Inconsistent {
@@ -143,7 +144,7 @@ impl KeyframeDetector {
         }
         let mut emitted = None;
         if let Some((prev, prev_lab)) = &self.prev {
-            frame.check_size(i, prev.width, prev.height)?;
+            check_frame_size(frame, i, prev.width, prev.height)?;
             let still = count_differing(prev_lab, &lab, self.params.lab_threshold)
                 < self.params.differing_pixels;
             if still {
@@ -180,7 +181,8 @@ impl KeyframeDetector {
             Some(Keyframe {
                 start: self.run_start,
                 end: self.run_start + len - 1,
-                image: Frame {
+                image: Raster {
+                    channels: 3,
                     width,
                     height,
                     data,
@@ -193,7 +195,7 @@ impl KeyframeDetector {
 }
 
 /// Runs [`KeyframeDetector`] over an in-memory video.
-pub fn detect_keyframes(frames: &[Frame], params: KeyframeParams) -> Result<Vec<Keyframe>> {
+pub fn detect_keyframes(frames: &[Raster], params: KeyframeParams) -> Result<Vec<Keyframe>> {
     let mut det = KeyframeDetector::new(params)?;
     let mut out = Vec::new();
     for f in frames {

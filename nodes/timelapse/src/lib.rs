@@ -3,7 +3,8 @@
 //! streaming-friendly kernels, plus a synthetic time-lapse generator with known ground
 //! truth.
 //!
-//! Layouts: [`Frame`] is frame-major interleaved RGB `f32` in `[0,1]`; [`TimeTile`] is
+//! Layouts: a frame is a 3-channel [`Raster`] (the kernel crates' one image type),
+//! frame-major interleaved RGB `f32` in `[0,1]`; [`TimeTile`] is
 //! pixel-major (`[pixel][frame][channel]`). Frame-major passes are streaming state
 //! machines fed one frame at a time; temporal passes work on tiles. All Lab thresholds
 //! are in OpenCV 8-bit Lab units (see [`lab8_from_rgb`]).
@@ -43,7 +44,7 @@ pub use color_correct::{
 };
 pub use error::{Result, TimelapseError};
 pub use evaluate::{evaluate, Evaluation};
-pub use frame::{validate_video, Frame, TimeTile};
+pub use frame::{check_frame_size, new_frame, validate_frame, validate_video, TimeTile};
 pub use generator::{
     CompositeMode, Generator, GeneratorParams, GroundTruth, Paint, Quantization, Stroke,
 };
@@ -51,6 +52,7 @@ pub use illumination::{
     albedo_from_frame, illumination_from_first_frame, AlbedoScale, IlluminationMap,
     IlluminationParams,
 };
+pub use inkgraph_raster::Raster;
 pub use keyframes::{
     detect_keyframes, Keyframe, KeyframeDetector, KeyframeParams, KeyframeSchedule,
 };

@@ -7,8 +7,9 @@
 use rayon::prelude::*;
 
 use crate::error::{check_range, Result};
-use crate::frame::Frame;
+use crate::frame::{check_frame_size, validate_frame};
 use crate::lab::{lab8_distance, lab8_from_rgb};
+use inkgraph_raster::Raster;
 
 /// A binary mask over the pixels of a frame (`true` = changed between keyframes).
 #[derive(Debug, Clone, PartialEq)]
@@ -29,7 +30,7 @@ impl Mask {
 }
 
 /// 3×3 Gaussian blur (σ = 1, OpenCV reflect-101 border) of an RGB frame.
-pub fn gaussian3_blur(frame: &Frame) -> Frame {
+pub fn gaussian3_blur(frame: &Raster) -> Raster {
     let (w, h) = (frame.width, frame.height);
     let e = (-0.5f32).exp();
     let k = [
@@ -74,7 +75,8 @@ pub fn gaussian3_blur(frame: &Frame) -> Frame {
             }
         }
     });
-    Frame {
+    Raster {
+        channels: 3,
         width: w,
         height: h,
         data: out,
@@ -114,7 +116,7 @@ pub fn close3x3(mask: &Mask) -> Mask {
 
 /// Difference mask between consecutive keyframes `a` and `b` (Tan et al. 2015 §6.1):
 /// Gaussian 3×3 pre-blur, Lab8 distance `> threshold` (default 8), 3×3 closing.
-pub fn keyframe_difference_mask(a: &Frame, b: &Frame, threshold: f32) -> Result<Mask> {
+pub fn keyframe_difference_mask(a: &Raster, b: &Raster, threshold: f32) -> Result<Mask> {
     check_range(
         "mask_lab_threshold",
         threshold as f64,
@@ -122,13 +124,15 @@ pub fn keyframe_difference_mask(a: &Frame, b: &Frame, threshold: f32) -> Result<
         442.0,
         "[0, 442] Lab8 units",
     )?;
-    a.validate(0)?;
-    b.validate(1)?;
-    b.check_size(1, a.width, a.height)?;
+    validate_frame(a, 0)?;
+    validate_frame(b, 1)?;
+    check_frame_size(b, 1, a.width, a.height)?;
     let (ba, bb) = (gaussian3_blur(a), gaussian3_blur(b));
     let data: Vec<bool> = (0..a.pixels())
         .into_par_iter()
-        .map(|p| lab8_distance(lab8_from_rgb(ba.rgb(p)), lab8_from_rgb(bb.rgb(p))) > threshold)
+        .map(|p| {
+            lab8_distance(lab8_from_rgb(ba.px::<3>(p)), lab8_from_rgb(bb.px::<3>(p))) > threshold
+        })
         .collect();
     Ok(close3x3(&Mask {
         width: a.width,

@@ -21,10 +21,11 @@
 use rayon::prelude::*;
 
 use crate::error::{Result, TimelapseError};
-use crate::frame::Frame;
+use crate::frame::{check_frame_size, validate_frame};
 use crate::keyframes::KeyframeParams;
 use crate::lab::{lab8_distance, lab8_from_rgb, lab8_image_from_rgb};
 use crate::mask::gaussian3_blur;
+use inkgraph_raster::Raster;
 
 /// Lower quartile of the χ distribution with 3 degrees of freedom (unit σ per axis).
 pub const CHI3_QUARTILE: f64 = 1.101_151;
@@ -73,7 +74,7 @@ pub fn sampled_pairs(frames: usize) -> Vec<usize> {
 /// once each. Needs at least 2 frames.
 pub fn estimate_noise(
     frames: usize,
-    mut frame: impl FnMut(usize) -> Result<Frame>,
+    mut frame: impl FnMut(usize) -> Result<Raster>,
 ) -> Result<NoiseEstimate> {
     let ts = sampled_pairs(frames);
     if ts.is_empty() {
@@ -83,12 +84,12 @@ pub fn estimate_noise(
     }
     let mut quartiles = Vec::with_capacity(ts.len());
     let first = frame(0)?;
-    first.validate(0)?;
+    validate_frame(&first, 0)?;
     let mut prev = lab8_image_from_rgb(&first.data);
     for &t in &ts {
         let b = frame(t + 1)?;
-        b.validate(t + 1)?;
-        b.check_size(t + 1, first.width, first.height)?;
+        validate_frame(&b, t + 1)?;
+        check_frame_size(&b, t + 1, first.width, first.height)?;
         let lab = lab8_image_from_rgb(&b.data);
         quartiles.push(quartile_lab_distance(&prev, &lab));
         prev = lab;
@@ -127,22 +128,22 @@ impl AutoThresholds {
 }
 
 /// The σ̂ of two keyframes' difference after the masks' 3×3 blur (module docs).
-pub fn keyframe_pair_noise(a: &Frame, b: &Frame) -> Result<f64> {
-    a.validate(0)?;
-    b.validate(1)?;
-    b.check_size(1, a.width, a.height)?;
-    let lab = |f: &Frame| -> Vec<f32> {
+pub fn keyframe_pair_noise(a: &Raster, b: &Raster) -> Result<f64> {
+    validate_frame(a, 0)?;
+    validate_frame(b, 1)?;
+    check_frame_size(b, 1, a.width, a.height)?;
+    let lab = |f: &Raster| -> Vec<f32> {
         let blurred = gaussian3_blur(f);
         (0..f.pixels())
             .into_par_iter()
-            .flat_map_iter(|p| lab8_from_rgb(blurred.rgb(p)))
+            .flat_map_iter(|p| lab8_from_rgb(blurred.px::<3>(p)))
             .collect()
     };
     Ok(quartile_lab_distance(&lab(a), &lab(b)) / CHI3_QUARTILE)
 }
 
 /// The mask threshold for keyframes `a`, `b`: `max(floor, K_MASK · σ̂_pair)`.
-pub fn mask_threshold(a: &Frame, b: &Frame, floor: f32) -> Result<f32> {
+pub fn mask_threshold(a: &Raster, b: &Raster, floor: f32) -> Result<f32> {
     Ok((K_MASK * keyframe_pair_noise(a, b)?)
         .max(floor as f64)
         .min(442.0) as f32)

@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use crate::bilateral::BilateralParams;
 use crate::color_correct::{AdjacentColorCorrector, KeyframeColorCorrector};
 use crate::error::{Result, TimelapseError};
-use crate::frame::{validate_video, Frame, TimeTile};
+use crate::frame::{validate_video, TimeTile};
 use crate::illumination::{
     albedo_from_frame, illumination_from_first_frame, AlbedoScale, IlluminationParams,
 };
@@ -19,6 +19,7 @@ use crate::presets::Preset;
 use crate::temporal::{
     bilateral_tile, interpolate_tile, repair_occlusions_tile, OcclusionParams, TemporalContext,
 };
+use inkgraph_raster::Raster;
 
 /// All parameters of the cleaning pipeline (defaults: the paper's).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -74,7 +75,7 @@ impl UsedThresholds {
         params: &CleanParams,
         frames: usize,
         pixels: usize,
-        frame: impl FnMut(usize) -> Result<Frame>,
+        frame: impl FnMut(usize) -> Result<Raster>,
     ) -> Result<Self> {
         let (noise, keyframe) = match params.thresholds {
             Thresholds::Fixed => (None, params.keyframe),
@@ -93,7 +94,7 @@ impl UsedThresholds {
     }
 
     /// Stage 4's masks between consecutive keyframe images, recording their thresholds.
-    pub fn masks(&mut self, params: &CleanParams, key_images: &[Frame]) -> Result<Vec<Mask>> {
+    pub fn masks(&mut self, params: &CleanParams, key_images: &[Raster]) -> Result<Vec<Mask>> {
         let floor = params.mask_lab_threshold.0;
         key_images
             .windows(2)
@@ -181,9 +182,9 @@ impl CleanParams {
 #[derive(Debug, Clone)]
 pub struct CleanOutput {
     /// Cleaned frames after stage 7 (camera colours of frame 0, before the division).
-    pub cleaned: Vec<Frame>,
+    pub cleaned: Vec<Raster>,
     /// Albedo frames after stage 8.
-    pub albedo: Vec<Frame>,
+    pub albedo: Vec<Raster>,
     /// Detected keyframes (runs; averages after stage 1, chained by stage 3).
     pub keyframes: Vec<Keyframe>,
     /// Difference masks between consecutive keyframes.
@@ -197,7 +198,7 @@ pub struct CleanOutput {
 }
 
 /// Runs stages 1–8 on an in-memory video.
-pub fn clean_video(frames: &[Frame], params: &CleanParams) -> Result<CleanOutput> {
+pub fn clean_video(frames: &[Raster], params: &CleanParams) -> Result<CleanOutput> {
     validate_video(frames)?;
     let n = frames.len();
     // Pass 1 (frame-major): stage 1 + stage 2, with the thresholds measured on the
@@ -223,7 +224,7 @@ pub fn clean_video(frames: &[Frame], params: &CleanParams) -> Result<CleanOutput
     // correction accumulates to the colours of frame 0.
     let mut cc2 = KeyframeColorCorrector::with_ridge(params.gain_ridge.0)?;
     let mut current = usize::MAX;
-    let mut key_images: Vec<Frame> = Vec::with_capacity(keyframes.len());
+    let mut key_images: Vec<Raster> = Vec::with_capacity(keyframes.len());
     for (t, f) in corrected.iter_mut().enumerate() {
         let k = schedule.latest_keyframe(t);
         if k != current {
@@ -247,8 +248,8 @@ pub fn clean_video(frames: &[Frame], params: &CleanParams) -> Result<CleanOutput
     let factors = L0Factors::new(n, &params.l0)?;
     let npix = frames[0].pixels();
     let tile_px = params.tile_pixels.0.max(1);
-    let mut cleaned: Vec<Frame> = (0..n)
-        .map(|_| Frame::filled(frames[0].width, frames[0].height, [0.0; 3]))
+    let mut cleaned: Vec<Raster> = (0..n)
+        .map(|_| Raster::filled(frames[0].width, frames[0].height, &[0.0; 3]))
         .collect();
     let mut repaired = 0;
     for start in (0..npix).step_by(tile_px) {
@@ -284,14 +285,14 @@ pub fn clean_video(frames: &[Frame], params: &CleanParams) -> Result<CleanOutput
 
 /// Naive baseline: per-pixel, per-channel moving temporal median over `window` frames
 /// (centred, clipped at the ends), with no colour correction or keyframe logic.
-pub fn temporal_median_baseline(frames: &[Frame], window: usize) -> Result<Vec<Frame>> {
+pub fn temporal_median_baseline(frames: &[Raster], window: usize) -> Result<Vec<Raster>> {
     validate_video(frames)?;
     crate::error::check_range("median_window", window as f64, 1.0, 1e6, ">= 1")?;
     let n = frames.len();
     let half = window / 2;
     let (w, h) = (frames[0].width, frames[0].height);
     let len = w * h * 3;
-    let mut out: Vec<Frame> = (0..n).map(|_| Frame::filled(w, h, [0.0; 3])).collect();
+    let mut out: Vec<Raster> = (0..n).map(|_| Raster::filled(w, h, &[0.0; 3])).collect();
     let cols: Vec<Vec<f32>> = (0..len)
         .into_par_iter()
         .map(|i| {

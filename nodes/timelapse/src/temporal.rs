@@ -14,13 +14,14 @@ use rayon::prelude::*;
 
 use crate::bilateral::{adaptive_bilateral, BilateralParams};
 use crate::error::{check_range, Result, TimelapseError};
-use crate::frame::{Frame, TimeTile};
+use crate::frame::{check_frame_size, TimeTile};
 use crate::keyframes::KeyframeSchedule;
 use crate::lab::lab8_from_rgb;
 use crate::mask::Mask;
 use crate::occlusion::{
     repair_unstable, repair_unstable_both_ways, unstable_samples, RepairFill, StdWindow,
 };
+use inkgraph_raster::Raster;
 
 /// What the temporal stages need to know about the whole video.
 #[derive(Debug, Clone, Copy)]
@@ -28,7 +29,7 @@ pub struct TemporalContext<'a> {
     /// Keyframe runs.
     pub schedule: &'a KeyframeSchedule,
     /// Keyframe images, one per run.
-    pub keyframes: &'a [Frame],
+    pub keyframes: &'a [Raster],
     /// Difference mask between keyframe `k` and `k+1`, one per gap.
     pub masks: &'a [Mask],
 }
@@ -67,7 +68,7 @@ impl TemporalContext<'_> {
         }
         let (w, h) = (self.keyframes[0].width, self.keyframes[0].height);
         for (i, f) in self.keyframes.iter().enumerate() {
-            f.check_size(i, w, h)?;
+            check_frame_size(f, i, w, h)?;
         }
         for (i, m) in self.masks.iter().enumerate() {
             if m.width != w || m.height != h {
@@ -176,7 +177,7 @@ pub fn interpolate_tile(observed: &TimeTile, ctx: &TemporalContext) -> Result<Ti
         .par_chunks_mut(n * 3)
         .zip(observed.pixel_ids.par_iter())
         .for_each(|(s, &p)| {
-            let key = |k: usize| ctx.keyframes[k].rgb(p);
+            let key = |k: usize| ctx.keyframes[k].px::<3>(p);
             for t in 0..n {
                 // the first run ending at or after t (runs are sorted and disjoint)
                 let v = match runs.partition_point(|&(_, e)| e < t) {

@@ -5,8 +5,8 @@ use inkgraph_timelapse::*;
 
 #[test]
 fn mismatched_frame_sizes_name_the_frame() {
-    let a = Frame::filled(8, 8, [0.5; 3]);
-    let b = Frame::filled(8, 9, [0.5; 3]);
+    let a = Raster::filled(8, 8, &[0.5; 3]);
+    let b = Raster::filled(8, 9, &[0.5; 3]);
     let err = clean_video(&[a.clone(), a.clone(), b], &CleanParams::default()).unwrap_err();
     assert!(
         matches!(
@@ -21,7 +21,7 @@ fn mismatched_frame_sizes_name_the_frame() {
     );
     let mut det = KeyframeDetector::new(KeyframeParams::default()).unwrap();
     det.push(&a).unwrap();
-    let err = det.push(&Frame::filled(9, 8, [0.5; 3])).unwrap_err();
+    let err = det.push(&Raster::filled(9, 8, &[0.5; 3])).unwrap_err();
     assert!(
         matches!(err, TimelapseError::SizeMismatch { frame: 1, .. }),
         "{err}"
@@ -36,11 +36,11 @@ fn empty_inputs_are_errors() {
         Err(TimelapseError::Empty { .. })
     ));
     assert!(matches!(
-        Frame::new(0, 4, vec![]),
+        new_frame(0, 4, vec![]),
         Err(TimelapseError::Empty { .. })
     ));
     assert!(matches!(
-        Frame::new(2, 2, vec![0.0; 11]),
+        new_frame(2, 2, vec![0.0; 11]),
         Err(TimelapseError::BadBuffer {
             len: 11,
             expected: 12,
@@ -91,7 +91,7 @@ fn out_of_range_params_name_the_param() {
     .validate()
     .unwrap_err();
     assert!(err.to_string().contains("kappa"));
-    let a = Frame::filled(4, 4, [0.5; 3]);
+    let a = Raster::filled(4, 4, &[0.5; 3]);
     let err = keyframe_difference_mask(&a, &a, 1e9).unwrap_err();
     assert!(err.to_string().contains("mask_lab_threshold"));
     let err = Generator::new(GeneratorParams {
@@ -104,7 +104,7 @@ fn out_of_range_params_name_the_param() {
 
 #[test]
 fn nan_pixel_is_reported_with_frame_and_pixel() {
-    let a = Frame::filled(4, 4, [0.5; 3]);
+    let a = Raster::filled(4, 4, &[0.5; 3]);
     let mut b = a.clone();
     b.data[3 * 5 + 1] = f32::NAN;
     let mut cc = AdjacentColorCorrector::new();
@@ -118,9 +118,9 @@ fn nan_pixel_is_reported_with_frame_and_pixel() {
 #[test]
 fn video_without_still_frames_has_no_keyframes() {
     // a dark square moves 4 px per frame over a fixed texture: no frame is still
-    let frames: Vec<Frame> = (0..8)
+    let frames: Vec<Raster> = (0..8)
         .map(|i| {
-            let mut f = Frame::new(
+            let mut f = new_frame(
                 48,
                 24,
                 (0..48 * 24 * 3)
@@ -163,7 +163,7 @@ fn video_without_still_frames_has_no_keyframes() {
 
 #[test]
 fn tile_gather_reports_nan_of_a_gathered_pixel_only() {
-    let mut frames: Vec<Frame> = (0..5).map(|_| Frame::filled(6, 4, [0.5; 3])).collect();
+    let mut frames: Vec<Raster> = (0..5).map(|_| Raster::filled(6, 4, &[0.5; 3])).collect();
     frames[3].data[3 * 7 + 2] = f32::NAN;
     // a tile without pixel 7 is fine (only gathered samples are checked)
     assert!(TimeTile::gather(&frames, &[0, 1, 2, 20]).is_ok());
@@ -181,9 +181,9 @@ fn tile_gather_reports_nan_of_a_gathered_pixel_only() {
 
 #[test]
 fn tile_gather_scatter_round_trip() {
-    let frames: Vec<Frame> = (0..7)
+    let frames: Vec<Raster> = (0..7)
         .map(|t| {
-            Frame::new(
+            new_frame(
                 13,
                 11,
                 (0..13 * 11 * 3)
@@ -203,11 +203,11 @@ fn tile_gather_scatter_round_trip() {
             );
         }
     }
-    let mut out: Vec<Frame> = (0..7).map(|_| Frame::filled(13, 11, [0.0; 3])).collect();
+    let mut out: Vec<Raster> = (0..7).map(|_| Raster::filled(13, 11, &[0.0; 3])).collect();
     tile.scatter(&mut out).unwrap();
     for t in 0..7 {
         for &p in &ids {
-            assert_eq!(out[t].rgb(p), frames[t].rgb(p));
+            assert_eq!(out[t].px::<3>(p), frames[t].px::<3>(p));
         }
     }
 }

@@ -28,7 +28,7 @@ fn clean_frames_follow_the_stroke_list() {
     let last = g.clean_frame(g.frames() - 1).unwrap();
     // replay the stroke list with its masks and the KM formula
     let p = g.params();
-    let mut canvas = Frame::filled(p.width, p.height, p.paper);
+    let mut canvas = Raster::filled(p.width, p.height, &p.paper);
     for s in g.strokes() {
         let Paint::KubelkaMunk { r, t } = s.paint else {
             panic!("KM mode gives KM paint")

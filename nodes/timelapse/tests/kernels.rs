@@ -377,11 +377,11 @@ fn lab_matches_opencv_fixture() {
     assert_eq!(rows, 40);
 }
 
-fn textured_frame(w: usize, h: usize, seed: usize) -> Frame {
+fn textured_frame(w: usize, h: usize, seed: usize) -> Raster {
     let data = (0..w * h * 3)
         .map(|i| ((((i + seed) * 2654435761usize) >> 7) % 1000) as f32 / 1000.0 * 0.8 + 0.1)
         .collect();
-    Frame::new(w, h, data).unwrap()
+    new_frame(w, h, data).unwrap()
 }
 
 #[test]
@@ -554,8 +554,8 @@ fn illumination_division_recovers_albedo_under_a_ramp() {
     let (w, h) = (128, 72);
     let light = |x: usize| 0.75 + 0.25 * x as f32 / (w - 1) as f32;
     let paper = [0.9f32, 0.88, 0.85];
-    let mut first = Frame::filled(w, h, [0.0; 3]);
-    let mut painted = Frame::filled(w, h, [0.0; 3]);
+    let mut first = Raster::filled(w, h, &[0.0; 3]);
+    let mut painted = Raster::filled(w, h, &[0.0; 3]);
     for y in 0..h {
         for x in 0..w {
             let p = y * w + x;
@@ -594,30 +594,6 @@ fn illumination_division_recovers_albedo_under_a_ramp() {
         }
     }
     assert!(worst < 0.01, "worst albedo error {worst}");
-}
-
-#[test]
-fn median_filter_u8_matches_naive() {
-    let (w, h, win) = (23, 17, 7);
-    let src: Vec<u8> = (0..w * h)
-        .map(|i| ((i * 2654435761usize) >> 5) as u8)
-        .collect();
-    let fast = illumination::median_filter_u8(&src, w, h, win);
-    let r = (win / 2) as isize;
-    for y in 0..h {
-        for x in 0..w {
-            let mut v = Vec::new();
-            for dy in -r..=r {
-                for dx in -r..=r {
-                    let yy = (y as isize + dy).clamp(0, h as isize - 1) as usize;
-                    let xx = (x as isize + dx).clamp(0, w as isize - 1) as usize;
-                    v.push(src[yy * w + xx]);
-                }
-            }
-            v.sort();
-            assert_eq!(fast[y * w + x], v[v.len() / 2]);
-        }
-    }
 }
 
 #[test]

@@ -4,8 +4,8 @@
 use inkgraph_timelapse::*;
 
 struct Video {
-    obs: Vec<Frame>,
-    truth: Vec<Frame>,
+    obs: Vec<Raster>,
+    truth: Vec<Raster>,
     occ: Vec<Vec<bool>>,
     runs: Vec<(usize, usize)>,
 }

@@ -11,7 +11,7 @@ fn scratch(name: &str) -> std::path::PathBuf {
     ))
 }
 
-fn generated(width: usize, height: usize, frames: usize, strokes: usize) -> Vec<Frame> {
+fn generated(width: usize, height: usize, frames: usize, strokes: usize) -> Vec<Raster> {
     let g = Generator::new(GeneratorParams {
         width,
         height,
@@ -25,13 +25,13 @@ fn generated(width: usize, height: usize, frames: usize, strokes: usize) -> Vec<
 }
 
 struct Streamed {
-    cleaned: Vec<Frame>,
-    albedo: Vec<Frame>,
+    cleaned: Vec<Raster>,
+    albedo: Vec<Raster>,
     summary: StreamSummary,
     passes: Vec<Pass>,
 }
 
-fn stream(frames: &[Frame], params: &CleanParams, chunk_frames: usize, name: &str) -> Streamed {
+fn stream(frames: &[Raster], params: &CleanParams, chunk_frames: usize, name: &str) -> Streamed {
     let opts = StreamOptions {
         scratch: scratch(name),
         chunk_frames,
@@ -70,7 +70,7 @@ fn stream(frames: &[Frame], params: &CleanParams, chunk_frames: usize, name: &st
     }
 }
 
-fn bits(frames: &[Frame]) -> Vec<u32> {
+fn bits(frames: &[Raster]) -> Vec<u32> {
     frames
         .iter()
         .flat_map(|f| f.data.iter().map(|v| v.to_bits()))
@@ -146,7 +146,7 @@ fn streaming_names_the_bad_frame() {
         }
     );
     assert!(!opts.scratch.exists());
-    frames[17] = Frame::filled(16, 15, [0.5; 3]);
+    frames[17] = Raster::filled(16, 15, &[0.5; 3]);
     let err = clean_streaming(
         frames.len(),
         |t| Ok(frames[t].clone()),
@@ -172,11 +172,11 @@ fn block_file_round_trips() {
     let value = |t: usize, p: usize, c: usize| (t * 1000 + p * 10 + c) as f32 + 0.25;
     assert_eq!(file.chunks(), 3);
     for c in 0..file.chunks() {
-        let frames: Vec<Frame> = file
+        let frames: Vec<Raster> = file
             .chunk_range(c)
             .map(|t| {
                 let data = (0..w * h * 3).map(|i| value(t, i / 3, i % 3)).collect();
-                Frame::new(w, h, data).unwrap()
+                new_frame(w, h, data).unwrap()
             })
             .collect();
         file.write_chunk(c, &frames).unwrap();
@@ -197,7 +197,7 @@ fn block_file_round_trips() {
         let t = 8 + i;
         for p in 0..w * h {
             let k = if (4..9).contains(&p) { 2.0 } else { 1.0 };
-            assert_eq!(f.rgb(p), [0, 1, 2].map(|c| k * value(t, p, c)));
+            assert_eq!(f.px::<3>(p), [0, 1, 2].map(|c| k * value(t, p, c)));
         }
     }
     assert!(file.read_series(9..16).is_err());

@@ -5,14 +5,14 @@
 
 use inkgraph_layers::km::km_layer_channel;
 use inkgraph_layers::km_mix::{reflectance_from_ks, state_from_reflectance};
-use inkgraph_layers::{RgbImage, RgbaLayer};
+use inkgraph_layers::{filled_raster, quantized, raster_from_vec, Raster};
 use rand::Rng;
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
 
 /// A smooth, colourful canvas (every channel in [0.1, 0.9], varying over the image so the
 /// before colours under a stroke differ, as CLOSEST-PAINT needs).
-pub fn canvas(w: usize, h: usize) -> RgbImage<f64> {
+pub fn canvas(w: usize, h: usize) -> Raster<f64> {
     let mut d = Vec::with_capacity(w * h * 3);
     for y in 0..h {
         for x in 0..w {
@@ -22,23 +22,23 @@ pub fn canvas(w: usize, h: usize) -> RgbImage<f64> {
             d.push(0.5 + 0.4 * (4.0 * (u + v)).cos());
         }
     }
-    RgbImage::from_vec("canvas", w, h, d).unwrap()
+    raster_from_vec("canvas", w, h, 3, d).unwrap()
 }
 
 /// A light, paper-like canvas with varying tint (channels in [0.6, 0.95]).
-pub fn light_canvas(w: usize, h: usize) -> RgbImage<f64> {
+pub fn light_canvas(w: usize, h: usize) -> Raster<f64> {
     let c = canvas(w, h);
     let d = c
-        .data()
+        .data
         .iter()
         .map(|v| 0.6 + 0.35 * (v - 0.1) / 0.8)
         .collect();
-    RgbImage::from_vec("light canvas", w, h, d).unwrap()
+    raster_from_vec("light canvas", w, h, 3, d).unwrap()
 }
 
 /// Uniform canvas.
-pub fn flat_canvas(w: usize, h: usize, c: [f64; 3]) -> RgbImage<f64> {
-    RgbImage::filled(w, h, c).unwrap()
+pub fn flat_canvas(w: usize, h: usize, c: [f64; 3]) -> Raster<f64> {
+    filled_raster(w, h, &c).unwrap()
 }
 
 /// Coverage of a capsule (segment (x0,y0)-(x1,y1), radius r): 1 inside `r - soft`, falling
@@ -74,7 +74,7 @@ pub struct PdStroke {
 }
 
 impl PdStroke {
-    pub fn layer(&self, w: usize, h: usize) -> RgbaLayer<f64> {
+    pub fn layer(&self, w: usize, h: usize) -> Raster<f64> {
         let mut d = Vec::with_capacity(w * h * 4);
         for &m in &self.mask {
             let a = self.alpha * m;
@@ -84,7 +84,7 @@ impl PdStroke {
                 d.extend_from_slice(&[0.0; 4]);
             }
         }
-        RgbaLayer::from_vec("stroke", w, h, d).unwrap()
+        raster_from_vec("stroke", w, h, 4, d).unwrap()
     }
     pub fn covered(&self) -> Vec<bool> {
         self.mask.iter().map(|&m| m > 0.0).collect()
@@ -92,18 +92,18 @@ impl PdStroke {
 }
 
 /// Frames of a Porter-Duff video: frame 0 = base, frame k+1 = stroke k over frame k.
-pub fn pd_video(base: &RgbImage<f64>, strokes: &[PdStroke]) -> Vec<RgbImage<f64>> {
+pub fn pd_video(base: &Raster<f64>, strokes: &[PdStroke]) -> Vec<Raster<f64>> {
     let mut frames = vec![base.clone()];
     for s in strokes {
         let prev = frames.last().unwrap();
-        let mut d = prev.data().to_vec();
+        let mut d = prev.data.clone();
         for (i, &m) in s.mask.iter().enumerate() {
             let a = s.alpha * m;
             for c in 0..3 {
                 d[3 * i + c] = a * s.paint[c] + (1.0 - a) * d[3 * i + c];
             }
         }
-        frames.push(RgbImage::from_vec("frame", prev.width(), prev.height(), d).unwrap());
+        frames.push(raster_from_vec("frame", prev.width, prev.height, 3, d).unwrap());
     }
     frames
 }
@@ -116,18 +116,18 @@ pub struct KmStroke {
     pub t: [f64; 3],
 }
 
-pub fn km_video(base: &RgbImage<f64>, strokes: &[KmStroke]) -> Vec<RgbImage<f64>> {
+pub fn km_video(base: &Raster<f64>, strokes: &[KmStroke]) -> Vec<Raster<f64>> {
     let mut frames = vec![base.clone()];
     for s in strokes {
         let prev = frames.last().unwrap();
-        let mut d = prev.data().to_vec();
+        let mut d = prev.data.clone();
         for (i, &m) in s.mask.iter().enumerate() {
             for c in 0..3 {
                 let (r, t) = (m * s.r[c], 1.0 - m * (1.0 - s.t[c]));
                 d[3 * i + c] = km_layer_channel(r, t, d[3 * i + c]);
             }
         }
-        frames.push(RgbImage::from_vec("frame", prev.width(), prev.height(), d).unwrap());
+        frames.push(raster_from_vec("frame", prev.width, prev.height, 3, d).unwrap());
     }
     frames
 }
@@ -144,12 +144,9 @@ pub struct MixStroke {
 
 /// Frames of a mixing video and the true running `(K̄, S̄)` after each frame: frame 0 =
 /// `base` with the first-frame state of [`state_from_reflectance`], then one stroke per frame.
-pub fn mix_video(
-    base: &RgbImage<f64>,
-    strokes: &[MixStroke],
-) -> (Vec<RgbImage<f64>>, Vec<Vec<f64>>) {
+pub fn mix_video(base: &Raster<f64>, strokes: &[MixStroke]) -> (Vec<Raster<f64>>, Vec<Vec<f64>>) {
     let mut ks: Vec<f64> = base
-        .data()
+        .data
         .chunks_exact(3)
         .flat_map(|px| {
             let st: Vec<(f64, f64)> = px.iter().map(|&r| state_from_reflectance(r)).collect();
@@ -160,7 +157,7 @@ pub fn mix_video(
     let mut states = vec![ks.clone()];
     for st in strokes {
         let prev = frames.last().unwrap();
-        let mut d = prev.data().to_vec();
+        let mut d = prev.data.clone();
         for (i, &m) in st.mask.iter().enumerate() {
             for c in 0..3 {
                 ks[6 * i + c] += m * st.c * st.k[c];
@@ -168,7 +165,7 @@ pub fn mix_video(
                 d[3 * i + c] = reflectance_from_ks(ks[6 * i + c], ks[6 * i + 3 + c]);
             }
         }
-        frames.push(RgbImage::from_vec("frame", prev.width(), prev.height(), d).unwrap());
+        frames.push(raster_from_vec("frame", prev.width, prev.height, 3, d).unwrap());
         states.push(ks.clone());
     }
     (frames, states)
@@ -195,10 +192,10 @@ pub fn random_pd_strokes(w: usize, h: usize, n: usize, seed: u64) -> Vec<PdStrok
         .collect()
 }
 
-pub fn to_f32(frames: &[RgbImage<f64>]) -> Vec<RgbImage<f32>> {
-    frames.iter().map(|f| f.convert()).collect()
+pub fn to_f32(frames: &[Raster<f64>]) -> Vec<Raster> {
+    frames.iter().map(|f| f.map(|v| v as f32)).collect()
 }
 
-pub fn quantize8(frames: &[RgbImage<f64>]) -> Vec<RgbImage<f64>> {
-    frames.iter().map(|f| f.quantized(255)).collect()
+pub fn quantize8(frames: &[Raster<f64>]) -> Vec<Raster<f64>> {
+    frames.iter().map(|f| quantized(f, 255)).collect()
 }

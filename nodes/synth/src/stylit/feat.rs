@@ -9,7 +9,7 @@
 //! by `255·sqrt(w_c)·step_c` (see [`super::level`]). Half the memory of `f32`, and a patch row is
 //! half the bytes to fetch from a random source position.
 
-use crate::image::Image;
+use inkgraph_raster::Raster;
 use rayon::prelude::*;
 
 /// Largest quantised value.
@@ -45,7 +45,7 @@ impl Quant {
 }
 
 /// `(min, max)` of every channel of `img`.
-pub(crate) fn channel_ranges(img: &Image) -> Vec<(f32, f32)> {
+pub(crate) fn channel_ranges(img: &Raster) -> Vec<(f32, f32)> {
     let mut r = vec![(f32::INFINITY, f32::NEG_INFINITY); img.channels];
     for px in img.data.chunks_exact(img.channels) {
         for (rc, &v) in r.iter_mut().zip(px) {
@@ -101,7 +101,7 @@ impl Feat {
 
     /// Writes channels `c0..c0 + img.channels` of the interior from `img`, quantised with
     /// `quant` (whose channel `c0 + k` serves `img`'s channel `k`).
-    pub fn fill_from(&mut self, img: &Image, c0: usize, quant: &Quant) {
+    pub fn fill_from(&mut self, img: &Raster, c0: usize, quant: &Quant) {
         let (c, k, pw, pad) = (self.c, img.channels, self.pw(), self.pad);
         self.data
             .par_chunks_mut(pw * c)
@@ -205,7 +205,7 @@ mod tests {
 
     #[test]
     fn border_replicates_and_downsample_averages() {
-        let img = Image::from_fn(3, 2, 1, |x, y, p| p[0] = (x + 3 * y) as f32);
+        let img = Raster::from_fn(3, 2, 1, |x, y, p| p[0] = (x + 3 * y) as f32);
         let q = Quant::from_ranges(&[(0.0, 65535.0)]);
         let mut f = Feat::new(3, 2, 1, 2);
         f.fill_from(&img, 0, &q);

@@ -27,8 +27,8 @@ pub use params::{GuidePair, Nnf, StylitOutput, StylitParams, StylitStats, Unifor
 pub use sequence::{stylit_sequence, SequenceParams};
 
 use crate::error::SynthError;
-use crate::image::Image;
 use feat::{feat_pyramid, Feat, Quant};
+use inkgraph_raster::Raster;
 use level::Level;
 use patchmatch::{forward_patchmatch, Field, Occupancy, RngKey};
 use rand::Rng;
@@ -72,7 +72,7 @@ struct Prepared {
 }
 
 fn validate_inputs(
-    style: &[Image],
+    style: &[Raster],
     guides: &[GuidePair],
     params: &StylitParams,
 ) -> Result<usize, SynthError> {
@@ -146,7 +146,7 @@ fn validate_inputs(
 
 /// Quantises the inputs straight into the finest padded feature buffers (no `f32` copies).
 fn prepare(
-    style: &[Image],
+    style: &[Raster],
     guides: &[GuidePair],
     params: &StylitParams,
 ) -> Result<Prepared, SynthError> {
@@ -296,7 +296,7 @@ fn run_level(
 /// first pair's target sets the output size. See [`StylitParams`] for the defaults.
 /// The result is bit-identical for a given seed at any rayon thread count.
 pub fn stylit(
-    style: &[Image],
+    style: &[Raster],
     guides: &[GuidePair],
     params: &StylitParams,
 ) -> Result<StylitOutput, SynthError> {
@@ -306,7 +306,7 @@ pub fn stylit(
 /// [`stylit`] reporting progress `(done, total)` after every EM iteration of every level,
 /// weighted by the level's target pixels (`total` is fixed for the run, `done` increases).
 pub fn stylit_with_progress(
-    style: &[Image],
+    style: &[Raster],
     guides: &[GuidePair],
     params: &StylitParams,
     progress: &(dyn Fn(u64, u64) + Sync),
@@ -395,7 +395,7 @@ pub fn stylit_with_progress(
     };
     let error = params
         .output_error
-        .then(|| Image::from_data(tw, th, 1, f.err.clone()))
+        .then(|| Raster::from_data("error", tw, th, 1, f.err.clone()))
         .transpose()?;
     let nnf = params.output_nnf.then(|| Nnf {
         width: tw,
@@ -403,7 +403,7 @@ pub fn stylit_with_progress(
         data: f.nnf.clone(),
     });
     Ok(StylitOutput {
-        image: Image::from_data(tw, th, ns, style_est)?,
+        image: Raster::from_data("image", tw, th, ns, style_est)?,
         nnf,
         error,
         stats,
@@ -455,12 +455,12 @@ mod tests {
     fn retrieval_covers_every_target_by_rounds_alone() {
         let (sw, sh, tw, th) = (30, 30, 40, 60);
         let ramp = |w: usize, h: usize| {
-            Image::from_fn(w, h, 2, |x, y, p| {
+            Raster::from_fn(w, h, 2, |x, y, p| {
                 p[0] = x as f32 / w as f32;
                 p[1] = y as f32 / h as f32;
             })
         };
-        let style = Image::from_fn(sw, sh, 3, |x, y, p| {
+        let style = Raster::from_fn(sw, sh, 3, |x, y, p| {
             let v = ((x * 7 + y * 13) % 17) as f32 / 17.0;
             p.copy_from_slice(&[v, 1.0 - v, (x % 5) as f32 / 5.0]);
         });

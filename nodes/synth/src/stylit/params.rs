@@ -1,15 +1,15 @@
 //! Inputs, parameters and outputs of [`stylit`](super::stylit).
 
 use crate::error::{check_range, SynthError};
-use crate::image::Image;
+use inkgraph_raster::Raster;
 
 /// One guide channel group: a source guide, the matching target guide, and its weight.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GuidePair {
     /// Guide over the source (same size as the style images).
-    pub source: Image,
+    pub source: Raster,
     /// Guide over the target (sets the output size; same channel count as `source`).
-    pub target: Image,
+    pub target: Raster,
     /// Weight of this guide in the patch distance (split evenly over its channels, as in ebsynth).
     pub weight: f32,
 }
@@ -124,11 +124,11 @@ pub struct StylitStats {
 #[derive(Debug, Clone, PartialEq)]
 pub struct StylitOutput {
     /// The synthesized target style (channels of all style images, concatenated).
-    pub image: Image,
+    pub image: Raster,
     /// The final nearest-neighbour field (if `output_nnf`).
     pub nnf: Option<Nnf>,
     /// Per-pixel final patch error, 1 channel (if `output_error`).
-    pub error: Option<Image>,
+    pub error: Option<Raster>,
     pub stats: StylitStats,
 }
 

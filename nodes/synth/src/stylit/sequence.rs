@@ -12,7 +12,7 @@ use super::params::{GuidePair, StylitOutput, StylitParams};
 use super::stylit;
 use crate::error::{check_range, SynthError};
 use crate::gaussian::gaussian_blur;
-use crate::image::{concat_channels, Image};
+use inkgraph_raster::Raster;
 
 /// Parameters of [`stylit_sequence`].
 #[derive(Debug, Clone, PartialEq)]
@@ -45,10 +45,10 @@ impl Default for SequenceParams {
 /// `source_guides[i]` pairs with `frames[f][i]` (the target guides of frame `f`) under weight
 /// `weights[i]`. Errors name the frame.
 pub fn stylit_sequence(
-    style: &[Image],
-    source_guides: &[Image],
+    style: &[Raster],
+    source_guides: &[Raster],
     weights: &[f32],
-    frames: &[Vec<Image>],
+    frames: &[Vec<Raster>],
     params: &SequenceParams,
 ) -> Result<Vec<StylitOutput>, SynthError> {
     if source_guides.len() != weights.len() {
@@ -72,23 +72,24 @@ pub fn stylit_sequence(
             ));
         }
     }
-    let blur = |img: &Image, i: usize| -> Result<Image, SynthError> {
+    let blur = |img: &Raster, i: usize| -> Result<Raster, SynthError> {
         if params.appearance_guide == Some(i) && params.appearance_blur > 0.0 {
             gaussian_blur(img, params.appearance_blur)
         } else {
             Ok(img.clone())
         }
     };
-    let src: Vec<Image> = source_guides
+    let src: Vec<Raster> = source_guides
         .iter()
         .enumerate()
         .map(|(i, g)| blur(g, i))
         .collect::<Result<_, _>>()?;
     let style_names: Vec<String> = (0..style.len()).map(|i| format!("style[{i}]")).collect();
     let style_cat = if params.temporal_weight > 0.0 {
-        Some(concat_channels(
+        let names: Vec<&str> = style_names.iter().map(String::as_str).collect();
+        Some(Raster::concat_channels(
             &style.iter().collect::<Vec<_>>(),
-            &style_names,
+            &names,
         )?)
     } else {
         None

@@ -4,9 +4,9 @@ use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 
 /// Uniform random noise image.
-pub fn noise(w: usize, h: usize, c: usize, seed: u64) -> Image {
+pub fn noise(w: usize, h: usize, c: usize, seed: u64) -> Raster {
     let mut rng = Pcg64::seed_from_u64(seed);
-    Image::from_fn(w, h, c, |_, _, px| {
+    Raster::from_fn(w, h, c, |_, _, px| {
         for v in px.iter_mut() {
             *v = rng.gen::<f32>();
         }
@@ -14,9 +14,9 @@ pub fn noise(w: usize, h: usize, c: usize, seed: u64) -> Image {
 }
 
 /// Smooth colour texture: blurred noise plus gradients.
-pub fn smooth_texture(w: usize, h: usize, seed: u64) -> Image {
+pub fn smooth_texture(w: usize, h: usize, seed: u64) -> Raster {
     let n = gaussian_blur(&noise(w, h, 3, seed), 1.5).unwrap();
-    Image::from_fn(w, h, 3, |x, y, px| {
+    Raster::from_fn(w, h, 3, |x, y, px| {
         let q = n.pixel(x, y);
         px[0] = 0.3 + 0.4 * (q[0] - 0.5) * 4.0 + 0.3 * x as f32 / w as f32;
         px[1] = 0.5 + 0.4 * (q[1] - 0.5) * 4.0;
@@ -28,8 +28,8 @@ pub fn smooth_texture(w: usize, h: usize, seed: u64) -> Image {
 }
 
 /// Two-channel positional guide (x/w, y/h).
-pub fn position_guide(w: usize, h: usize) -> Image {
-    Image::from_fn(w, h, 2, |x, y, px| {
+pub fn position_guide(w: usize, h: usize) -> Raster {
+    Raster::from_fn(w, h, 2, |x, y, px| {
         px[0] = x as f32 / w as f32;
         px[1] = y as f32 / h as f32;
     })

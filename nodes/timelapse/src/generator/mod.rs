@@ -16,8 +16,8 @@ use rand::Rng;
 use rand_pcg::Pcg64;
 
 use crate::error::{check_range, Result, TimelapseError};
-use crate::frame::Frame;
 use hand::HandPose;
+use inkgraph_raster::Raster;
 use shapes::{bezier, footprint, Footprint, P2};
 
 /// How paint is laid down.
@@ -166,7 +166,7 @@ impl Default for GeneratorParams {
 #[derive(Debug, Clone, PartialEq)]
 pub struct GroundTruth {
     /// The painting without hand, shadow, drift, noise or quantisation (albedo × illumination).
-    pub clean: Frame,
+    pub clean: Raster,
     /// Occluder (hand, arm, brush) mask, row-major.
     pub occluder: Vec<bool>,
     /// Shadow darkening strength per pixel (`0` = none).
@@ -392,13 +392,13 @@ impl Generator {
     }
 
     /// Clean albedo of frame `t` (paint on paper, no illumination).
-    pub fn albedo_frame(&self, t: usize) -> Result<Frame> {
+    pub fn albedo_frame(&self, t: usize) -> Result<Raster> {
         let (done, phase) = *self.phases.get(t).ok_or(TimelapseError::FrameOutOfRange {
             frame: t,
             frames: self.frames(),
         })?;
         let (w, h) = (self.params.width, self.params.height);
-        let mut f = Frame::filled(w, h, self.params.paper);
+        let mut f = Raster::filled(w, h, &self.params.paper);
         let mut paint = |s: &Stroke, upto: f32| {
             let [x0, y0, x1, _] = s.footprint.bbox;
             let bw = x1 - x0;
@@ -411,7 +411,7 @@ impl Generator {
             {
                 if c > 0.0 && u <= upto {
                     let p = (y0 + k / bw) * w + x0 + k % bw;
-                    let o = s.paint.over(f.rgb(p), c);
+                    let o = s.paint.over(f.px::<3>(p), c);
                     f.data[3 * p..3 * p + 3].copy_from_slice(&o);
                 }
             }
@@ -426,7 +426,7 @@ impl Generator {
     }
 
     /// Clean ground truth of frame `t` (albedo × illumination; no hand, drift, noise).
-    pub fn clean_frame(&self, t: usize) -> Result<Frame> {
+    pub fn clean_frame(&self, t: usize) -> Result<Raster> {
         let mut f = self.albedo_frame(t)?;
         if self.params.vignette > 0.0 {
             let w = self.params.width;
@@ -451,7 +451,7 @@ impl Generator {
     }
 
     /// Observed frame `t` and its ground truth.
-    pub fn frame(&self, t: usize) -> Result<(Frame, GroundTruth)> {
+    pub fn frame(&self, t: usize) -> Result<(Raster, GroundTruth)> {
         let clean = self.clean_frame(t)?;
         let (w, h) = (self.params.width, self.params.height);
         let mut obs = clean.clone();
@@ -520,7 +520,7 @@ impl Generator {
     }
 }
 
-fn jpeg_round_trip(f: &Frame, quality: u8, t: usize) -> Result<Frame> {
+fn jpeg_round_trip(f: &Raster, quality: u8, t: usize) -> Result<Raster> {
     use image::codecs::jpeg::JpegEncoder;
     let bytes: Vec<u8> = f
         .data
@@ -545,7 +545,8 @@ fn jpeg_round_trip(f: &Frame, quality: u8, t: usize) -> Result<Frame> {
             message: e.to_string(),
         })?
         .to_rgb8();
-    Ok(Frame {
+    Ok(Raster {
+        channels: 3,
         width: f.width,
         height: f.height,
         data: img.as_raw().iter().map(|&b| b as f32 / 255.0).collect(),

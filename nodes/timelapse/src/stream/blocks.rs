@@ -19,7 +19,8 @@ use std::path::{Path, PathBuf};
 use rayon::prelude::*;
 
 use crate::error::{Result, TimelapseError};
-use crate::frame::Frame;
+use crate::frame::check_frame_size;
+use inkgraph_raster::Raster;
 
 /// A chunk-pixel-major `f32` RGB video file (see the module doc).
 #[derive(Debug)]
@@ -155,7 +156,7 @@ impl BlockFile {
     }
 
     /// Writes the frames of chunk `c` (exactly `chunk_range(c).len()` frames).
-    pub fn write_chunk(&self, c: usize, frames: &[Frame]) -> Result<()> {
+    pub fn write_chunk(&self, c: usize, frames: &[Raster]) -> Result<()> {
         let r = self.chunk_range(c);
         if frames.len() != r.len() {
             return Err(TimelapseError::Inconsistent {
@@ -163,7 +164,7 @@ impl BlockFile {
             });
         }
         for (i, f) in frames.iter().enumerate() {
-            f.check_size(r.start + i, self.width, self.height)?;
+            check_frame_size(f, r.start + i, self.width, self.height)?;
         }
         let fc = r.len();
         let mut pm = vec![0.0f32; self.pixels() * fc * 3];
@@ -182,13 +183,14 @@ impl BlockFile {
     }
 
     /// Reads the frames of chunk `c`.
-    pub fn read_chunk(&self, c: usize) -> Result<Vec<Frame>> {
+    pub fn read_chunk(&self, c: usize) -> Result<Vec<Raster>> {
         let r = self.chunk_range(c);
         let fc = r.len();
         let mut pm = vec![0.0f32; self.pixels() * fc * 3];
         fill_from_bytes(&mut pm, |b| self.read_at(self.offset(c, 0), b))?;
-        let mut out: Vec<Frame> = (0..fc)
-            .map(|_| Frame {
+        let mut out: Vec<Raster> = (0..fc)
+            .map(|_| Raster {
+                channels: 3,
                 width: self.width,
                 height: self.height,
                 data: vec![0.0; self.pixels() * 3],

@@ -40,7 +40,7 @@ use crate::color_correct::{
     keyframe_gains, AdjacentColorCorrector, ChannelGains, KeyframeColorCorrector,
 };
 use crate::error::{Result, TimelapseError};
-use crate::frame::{Frame, TimeTile};
+use crate::frame::{check_frame_size, validate_frame, TimeTile};
 use crate::illumination::{albedo_from_frame, illumination_from_first_frame, AlbedoScale};
 use crate::keyframes::{Keyframe, KeyframeDetector, KeyframeSchedule};
 use crate::l0::{l0_smooth_tile, L0Factors};
@@ -48,6 +48,7 @@ use crate::lab::lab8_image_from_rgb;
 use crate::mask::Mask;
 use crate::pipeline::{CleanParams, UsedThresholds};
 use crate::temporal::{bilateral_tile, interpolate_tile, repair_occlusions_tile, TemporalContext};
+use inkgraph_raster::Raster;
 
 /// Pixels cleaned together through stages 4–7 in pass 3 (a multiple of every L0 lane
 /// count, so the L0 blocks are full).
@@ -183,10 +184,10 @@ fn clean_block(
 /// scratch file.
 pub fn clean_streaming(
     frames: usize,
-    mut source: impl FnMut(usize) -> Result<Frame> + Send,
+    mut source: impl FnMut(usize) -> Result<Raster> + Send,
     params: &CleanParams,
     opts: &StreamOptions,
-    mut sink: impl FnMut(usize, &Frame, &Frame) -> Result<()> + Send,
+    mut sink: impl FnMut(usize, &Raster, &Raster) -> Result<()> + Send,
     mut progress: impl FnMut(Progress),
 ) -> Result<StreamSummary> {
     if frames == 0 {
@@ -205,7 +206,7 @@ pub fn clean_streaming(
 
     // Pass 1: stages 1 + 2, with the thresholds measured on sampled source frames.
     let first = source(0)?;
-    first.validate(0)?;
+    validate_frame(&first, 0)?;
     let (w, h) = (first.width, first.height);
     // The first frames (the noise estimate's) are read once and kept for pass 1.
     let mut head = std::collections::VecDeque::from([first]);
@@ -235,13 +236,13 @@ pub fn clean_streaming(
                         Some(f) => f,
                         None => source(t)?,
                     };
-                    f.check_size(t, w, h)?;
+                    check_frame_size(&f, t, w, h)?;
                     chunk.push(cc1.push(&f)?);
                 }
                 Ok(chunk)
             },
             // stage 2: the Lab images of a chunk in parallel, then the detector in order
-            |c, chunk: Vec<Frame>| {
+            |c, chunk: Vec<Raster>| {
                 let labs: Vec<Vec<f32>> = chunk
                     .par_iter()
                     .map(|f| lab8_image_from_rgb(&f.data))
@@ -272,12 +273,12 @@ pub fn clean_streaming(
             total: frames,
         });
         let mut cc2 = KeyframeColorCorrector::with_ridge(params.gain_ridge.0)?;
-        let mut key_images: Vec<Frame> = Vec::with_capacity(keyframes.len());
+        let mut key_images: Vec<Raster> = Vec::with_capacity(keyframes.len());
         let mut gains3: Vec<ChannelGains> = Vec::with_capacity(frames);
         pipelined(
             file.chunks(),
             |c| file.read_chunk(c),
-            |c, fs: Vec<Frame>| {
+            |c, fs: Vec<Raster>| {
                 let r = file.chunk_range(c);
                 // The chain: every keyframe is the latest one at its run's start, so
                 // they are met in order and `key_images[k]` is keyframe k.
@@ -288,7 +289,8 @@ pub fn clean_streaming(
                         // so each keyframe image is held once.
                         let raw = std::mem::replace(
                             &mut keyframes[key_images.len()].image,
-                            Frame {
+                            Raster {
+                                channels: 3,
                                 width: 0,
                                 height: 0,
                                 data: Vec::new(),
@@ -423,7 +425,7 @@ pub fn clean_streaming(
                     .map(|f| albedo_from_frame(&f, &map, rho).map(|a| (f, a)))
                     .collect::<Result<Vec<_>>>()
             },
-            |c, pairs: Vec<(Frame, Frame)>| {
+            |c, pairs: Vec<(Raster, Raster)>| {
                 for (t, (f, a)) in file.chunk_range(c).zip(&pairs) {
                     sink(t, f, a)?;
                 }
