@@ -254,6 +254,22 @@ fn errors_name_the_frame_and_input() {
         .to_string();
     assert!(e.contains("frame 2") && e.contains("outside"), "{e}");
     assert!(decompose_video(&frames[..1], &Method::KubelkaMunk).is_err());
+    // A layer or frame with the wrong channel count names the input (and the frame).
+    let rgb = filled_raster(4, 4, &[0.5f32; 3]).unwrap();
+    let e = composite_over(&rgb, &rgb).unwrap_err();
+    assert!(
+        matches!(e, LayersError::Channels { ref input, expected: 4, found: 3 } if input == "layer"),
+        "{e}"
+    );
+    let mut frames = to_f32(&pd_video(&canvas(w, h), &random_pd_strokes(w, h, 4, 1)));
+    frames[2] = filled_raster(w, h, &[0.5; 4]).unwrap();
+    let e = decompose_video(&frames, &Method::KubelkaMunk)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("frame 2") && e.contains("4 channel(s), expected 3"),
+        "{e}"
+    );
     assert!(raster_from_vec::<f32>("x", 0, 3, 3, vec![]).is_err());
     assert!(raster_from_vec("x", 2, 3, 3, vec![0.0; 17]).is_err());
     let b = filled_raster(4, 4, &[0.5; 3]).unwrap();

@@ -151,3 +151,54 @@ pub fn light_sweep(
     }
     sheet
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A flat unit square facing +z (two triangles), UVs over the whole texture.
+    fn square() -> ReliefMesh {
+        ReliefMesh {
+            positions: vec![
+                [0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0],
+                [1.0, 1.0, 0.0],
+                [0.0, 1.0, 0.0],
+            ],
+            uvs: vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]],
+            triangles: vec![[0, 1, 2], [0, 2, 3]],
+            tri_part: vec![0, 0],
+            seam_edges: vec![],
+        }
+    }
+
+    /// Known answer: a head-on light on a facing square shades it at full intensity
+    /// (0.15 + 0.85 = 1, the base colour exactly), the border stays background, and every
+    /// value is an exact 8-bit level (the render's bytes survive the f32 raster).
+    #[test]
+    fn render_holds_exact_8_bit_levels() {
+        let img = render(&square(), View::Front, [0.0, 0.0, 1.0], 32, None);
+        assert_eq!((img.width, img.height, img.channels), (32, 32, 3));
+        let level = |v: f32| to_u8(v) as f32 / 255.0;
+        assert!(img.data.iter().all(|&v| level(v) == v));
+        assert_eq!(
+            img.pixel(0, 0)
+                .iter()
+                .map(|&v| to_u8(v))
+                .collect::<Vec<_>>(),
+            BACKGROUND
+        );
+        let mid: Vec<u8> = img.pixel(16, 16).iter().map(|&v| to_u8(v)).collect();
+        assert_eq!(mid, [230, 225, 215]);
+    }
+
+    /// A texture is read back to its 8-bit levels: a grey texture of level 77 under a
+    /// head-on light gives exactly 77.
+    #[test]
+    fn texture_levels_come_back_exactly() {
+        let tex = Raster::filled(4, 4, &[77.0 / 255.0]);
+        let img = render(&square(), View::Front, [0.0, 0.0, 1.0], 32, Some(&tex));
+        let mid: Vec<u8> = img.pixel(16, 16).iter().map(|&v| to_u8(v)).collect();
+        assert_eq!(mid, [77, 77, 77]);
+    }
+}

@@ -30,6 +30,21 @@ fn mismatched_frame_sizes_name_the_frame() {
 }
 
 #[test]
+fn a_frame_that_is_not_rgb_names_the_frame() {
+    let rgb = Raster::filled(6, 4, &[0.5; 3]);
+    let grey = Raster::filled(6, 4, &[0.5]);
+    let err = clean_video(&[rgb.clone(), rgb, grey], &CleanParams::default()).unwrap_err();
+    assert_eq!(
+        err,
+        TimelapseError::Channels {
+            frame: 2,
+            channels: 1
+        }
+    );
+    assert!(err.to_string().starts_with("frame 2:"), "{err}");
+}
+
+#[test]
 fn empty_inputs_are_errors() {
     assert!(matches!(
         clean_video(&[], &CleanParams::default()),
