@@ -62,7 +62,7 @@ pub fn median_filter_u8(src: &[u8], width: usize, height: usize, r: usize) -> Ve
             }
         }
         row[0] = histogram_rank(&hist, rank);
-        for x in 1..width {
+        for (x, out) in row.iter_mut().enumerate().skip(1) {
             let xo = clampx(x as isize - 1 - ri);
             let xn = clampx(x as isize + ri);
             for dy in -ri..=ri {
@@ -70,7 +70,7 @@ pub fn median_filter_u8(src: &[u8], width: usize, height: usize, r: usize) -> Ve
                 hist[src[yy * width + xo] as usize] -= 1;
                 hist[src[yy * width + xn] as usize] += 1;
             }
-            row[x] = histogram_rank(&hist, rank);
+            *out = histogram_rank(&hist, rank);
         }
     });
     out
