@@ -24,14 +24,20 @@ use crate::store::{LayerModel, LayerStack, StoredLayer};
 
 /// Applies one stored pixel to one canvas pixel (Porter-Duff or Kubelka-Munk layering).
 #[inline]
+///
+/// The stored values are read into fixed-size arrays (4 or 6 values): a copy of a
+/// run-time-length slice here compiled to a `memcpy` call per pixel, which halved the
+/// replay throughput (`bench_decompose`, "composite all layers").
 pub(crate) fn apply_pixel<T: Real>(model: LayerModel, canvas: [T; 3], vals: &[f32]) -> [T; 3] {
-    let mut l = [T::ZERO; 6];
-    for (d, &v) in l.iter_mut().zip(vals) {
-        *d = T::from_f32(v);
-    }
     match model {
-        LayerModel::PorterDuff => over_pixel(canvas, &l),
-        LayerModel::KubelkaMunk => km_over_pixel(canvas, &l),
+        LayerModel::PorterDuff => {
+            let l: [T; 4] = std::array::from_fn(|c| T::from_f32(vals[c]));
+            over_pixel(canvas, &l)
+        }
+        LayerModel::KubelkaMunk => {
+            let l: [T; 6] = std::array::from_fn(|c| T::from_f32(vals[c]));
+            km_over_pixel(canvas, &l)
+        }
         LayerModel::KubelkaMunkMix => unreachable!("mixing composites through its state"),
     }
 }
