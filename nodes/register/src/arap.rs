@@ -152,6 +152,11 @@ pub struct ArapParams {
     pub pin_weight: f64,
     /// Weight of a junction in the rigid fits of both layers' squares.
     pub junction_weight: f64,
+    /// Layered registration (layers back to front): a layer's blocks do not count the
+    /// target samples that the layers in front of it cover at their current meshes, and
+    /// their SSD is the mean over the samples counted (a departure from ToonSynth §3.1,
+    /// whose layers are matched against the whole target; `false` gives that form).
+    pub occlusion: bool,
 }
 
 impl Default for ArapParams {
@@ -162,6 +167,7 @@ impl Default for ArapParams {
             rigidity: 10,
             pin_weight: 20.0,
             junction_weight: 4.0,
+            occlusion: true,
         }
     }
 }
@@ -236,4 +242,5 @@ pub(crate) type SolveInputs = (
     Vec<inkgraph_raster::Raster>,
 );
 
+pub(crate) use solve::dilate as dilate_mask;
 pub(crate) use solve::informative as informative_block;

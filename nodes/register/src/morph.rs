@@ -77,19 +77,21 @@ pub fn nway_morph(
     let w = normalise_weights("weights", weights, k)?;
     check_inputs(images, fields)?;
     let (width, height, ch) = (first.width, first.height, first.channels);
+    // D_κ of every image with a weight, then one pass over the output rows; each pixel
+    // adds the images in order κ = 0, 1, …, so the sum is the same as image by image.
+    let moving: Vec<(usize, Field)> = (0..k)
+        .filter(|&kk| w[kk] != 0.0)
+        .map(|kk| (kk, combined_field(&fields[kk], &w, kk, width, height)))
+        .collect();
     let mut out = vec![0.0f32; width * height * ch];
-    for (kk, img) in images.iter().enumerate() {
-        if w[kk] == 0.0 {
-            continue;
-        }
-        let d = combined_field(&fields[kk], &w, kk, width, height);
-        let wk = w[kk] as f32;
-        out.par_chunks_mut(width * ch)
-            .enumerate()
-            .for_each(|(y, row)| {
-                let mut px = vec![0.0f32; ch];
+    out.par_chunks_mut(width * ch)
+        .enumerate()
+        .for_each(|(y, row)| {
+            let mut px = vec![0.0f32; ch];
+            for (kk, d) in &moving {
+                let (img, wk) = (&images[*kk], w[*kk] as f32);
                 for x in 0..width {
-                    let [sx, sy] = inverse(&d, x, y, params);
+                    let [sx, sy] = inverse(d, x, y, params);
                     match params.filter {
                         Filter::Bilinear => sample_clamped(img, sx, sy, &mut px),
                         Filter::Bicubic => sample(img, params.filter, sx, sy, &mut px),
@@ -98,8 +100,8 @@ pub fn nway_morph(
                         *o += wk * v;
                     }
                 }
-            });
-    }
+            }
+        });
     Ok(Raster::from_data("morph", width, height, ch, out)?)
 }
 
@@ -134,7 +136,8 @@ fn check_inputs(images: &[Raster], fields: &[Vec<Option<Field>>]) -> Result<(), 
     Ok(())
 }
 
-/// `D_κ = Σ_{κ'≠κ} w_κ' φ_κκ'` as one field.
+/// `D_κ = Σ_{κ'≠κ} w_κ' φ_κκ'` as one field (rows in parallel; each value sums the
+/// fields in order κ' = 0, 1, …).
 fn combined_field(
     row: &[Option<Field>],
     w: &[f64],
@@ -143,16 +146,24 @@ fn combined_field(
     height: usize,
 ) -> Field {
     let mut d = Field::zeros(width, height);
-    for (j, f) in row.iter().enumerate() {
-        let Some(f) = f.as_ref().filter(|_| j != k && w[j] > 0.0) else {
-            continue;
-        };
-        let wj = w[j] as f32;
-        for (o, v) in d.data.iter_mut().zip(&f.data) {
-            o[0] += wj * v[0];
-            o[1] += wj * v[1];
-        }
-    }
+    let used: Vec<(&Field, f32)> = row
+        .iter()
+        .enumerate()
+        .filter(|&(j, _)| j != k && w[j] > 0.0)
+        .filter_map(|(j, f)| f.as_ref().map(|f| (f, w[j] as f32)))
+        .collect();
+    d.data
+        .par_chunks_mut(width.max(1))
+        .enumerate()
+        .for_each(|(y, out)| {
+            for (f, wj) in &used {
+                let src = &f.data[y * width..(y + 1) * width];
+                for (o, v) in out.iter_mut().zip(src) {
+                    o[0] += wj * v[0];
+                    o[1] += wj * v[1];
+                }
+            }
+        });
     d
 }
 

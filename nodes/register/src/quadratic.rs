@@ -8,6 +8,7 @@
 //! coordinates `p̃ = (x, y, x², y², xy, 1)`. Coordinates are pixels, pixel `(i, j)` centred
 //! at `(i, j)`.
 
+mod direct;
 mod register;
 
 pub use register::{register, register_with_progress, QuadraticParams, QuadraticRegistration};

@@ -53,6 +53,31 @@ fn same_bytes_at_any_thread_count() {
 }
 
 #[test]
+fn layered_registration_gives_the_same_bytes_at_any_thread_count() {
+    let k = layered_case(43);
+    let layers = [
+        Layer {
+            source: &k.back,
+            mask: &k.back_mask,
+            target: &k.target,
+        },
+        Layer {
+            source: &k.front,
+            mask: &k.front_mask,
+            target: &k.target,
+        },
+    ];
+    let run = |n| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .unwrap();
+        pool.install(|| arap::register_layered(&layers, &[], &ArapParams::default(), &[]).unwrap())
+    };
+    assert_eq!(run(1), run(3));
+}
+
+#[test]
 fn pins_bring_in_a_displacement_beyond_the_search_range() {
     // A translation of 45 px is out of reach of the coarse-to-fine search (6 px at level 2,
     // 24 px at full resolution per push); two pins at known correspondences pull it in.
@@ -133,10 +158,10 @@ fn layered_registration_registers_each_layer_within_1_px() {
 }
 
 /// The back layer's points under the occluder should stay within 1 px of their own
-/// motion. Measured (release): seeds 40 and 42 do (0.29 px against 18.9 px for one mesh
-/// on seed 40); seed 41 misses at 1.05 px (one mesh: 1.16 px, the layers move alike there).
+/// motion. Measured (release, occlusion masks): 0.20, 0.19 and 0.35 px on seeds 40–42.
+/// Without the occlusion mask (`occlusion: false`, ToonSynth's form) seed 41 missed at
+/// 1.05 px (one mesh over the composite: 1.16 px, the layers move alike there).
 #[test]
-#[ignore = "seed 41: 1.05 px under the occluder (see nodes/register/README.md)"]
 fn layered_registration_keeps_an_occluded_layer_in_place() {
     for seed in 40..43 {
         let (.., kept, _) = layered_errors(seed);

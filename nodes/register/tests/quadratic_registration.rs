@@ -61,11 +61,11 @@ fn inverse_undoes_registered_deformations() {
 }
 
 /// The accuracy target, outline RMS ≤ 0.5 px and D within 2 %, on seeds 10–15.
-/// Measured (release): seeds 10, 12–15 meet it (0.12–0.44 px, 0.4–1.6 %); seed 11 misses
-/// (0.61 px, 2.1 %). On an outline only the pencil grain locates the tangential modes
-/// (q₁₁x² against t on a square), and block matching converges slowly there.
+/// Measured (release, with the direct refinement): 0.05–0.21 px, 0.2–0.73 %. The push/fit
+/// loop alone (`direct: 0`, the paper's form) missed on seed 11 (0.61 px, 2.1 %): on an
+/// outline only the pencil grain locates the tangential modes (q₁₁x² against t on a
+/// square), and block matching converges slowly there.
 #[test]
-#[ignore = "seed 11 misses the target: 0.61 px outline RMS, 2.1 % (see nodes/register/README.md)"]
 fn recovers_known_quadratics_of_a_pencil_square() {
     let failures: Vec<u64> = (10..16)
         .filter(|&seed| {
@@ -74,15 +74,6 @@ fn recovers_known_quadratics_of_a_pencil_square() {
         })
         .collect();
     assert!(failures.is_empty(), "seeds over target: {failures:?}");
-}
-
-#[test]
-fn most_seeds_meet_the_accuracy_target() {
-    // Seeds 10, 12 and 13 (of the six above), which meet the target.
-    for seed in [10, 12, 13] {
-        let (rms, rel, ..) = errors(seed);
-        assert!(rms <= 0.5 && rel <= 0.02, "seed {seed}: {rms} px, {rel}");
-    }
 }
 
 #[test]

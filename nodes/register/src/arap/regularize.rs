@@ -4,7 +4,6 @@
 //! where the squares it belongs to put it. Repeating it makes the lattice stiffer.
 
 use super::lattice::Lattice;
-use rayon::prelude::*;
 
 /// A weighted point constraint inside one square: `rest` should map to `goal` (pins,
 /// junctions of the layered model).
@@ -138,9 +137,11 @@ pub fn regularize(
     let mut x = goal.to_vec();
     let mut angles = vec![0.0; lat.cells.len()];
     for round in 0..rounds.max(1) {
+        // Sequential: a square's fit costs well under a microsecond, less than waking the
+        // thread pool (which, on a loaded machine, waits for a descheduled worker).
         let fits: Vec<Rigid> = lat
             .cells
-            .par_iter()
+            .iter()
             .enumerate()
             .map(|(ci, ids)| {
                 let lo = pins.partition_point(|p| p.cell < ci);
@@ -162,7 +163,7 @@ pub fn regularize(
             .collect();
         x = lat
             .point_cells
-            .par_iter()
+            .iter()
             .enumerate()
             .map(|(i, cells)| {
                 let mut s = [0.0; 2];

@@ -1,14 +1,16 @@
 //! The coarse-to-fine push/regularize loop of Sýkora et al. 2009 (§3.2–3.4) over one or
 //! several lattices (ToonSynth §3.1).
 
-use super::block::{best_shift, frame_point, SourceBlock};
+use super::block::{best_shift, best_shift_visible, frame_point, SourceBlock};
 use super::lattice::Lattice;
 use super::prefilter::prefilter;
 use super::pyramid::{fitting_levels, pyramid, to_level};
 use super::regularize::{point_frames, regularize, CellPin};
 use super::{ArapParams, Junction, Layer, Pin, PushParams, RegisteredLattice};
+use crate::warp::mesh::barycentric;
+use crate::warp::{rasterize, NO_TRIANGLE};
 use crate::RegisterError;
-use inkgraph_raster::Raster;
+use inkgraph_raster::{sample_bilinear, Raster};
 use rayon::prelude::*;
 
 /// Registers `source` (its shape given by `mask`) to `target` with one ARAP lattice.
@@ -74,8 +76,8 @@ pub(crate) fn prepare_layer(
     if let Some(f) = push.fine_prefilter {
         let fine = push.fine_levels.min(levels);
         let (fs, ft) = (
-            scaled(prefilter(layer.source, f)),
-            scaled(prefilter(layer.target, f)),
+            pyramid(&prefilter(layer.source, f), fine),
+            pyramid(&prefilter(layer.target, f), fine),
         );
         src[..fine].clone_from_slice(&fs[..fine]);
         tgt[..fine].clone_from_slice(&ft[..fine]);
@@ -90,21 +92,34 @@ pub(crate) fn prepare_layer(
     Ok((lattice, src, msk, tgt))
 }
 
-/// Binary square dilation (inside where > 0.5) by `r` px, separable max.
+/// Binary square dilation (inside where > 0.5) by `r` px, separable max (running counts
+/// of inside pixels along rows, then columns).
 pub(crate) fn dilate(mask: &Raster, r: usize) -> Raster {
     let (w, h) = mask.size();
-    let inside: Vec<bool> = mask.data.iter().map(|&v| v > 0.5).collect();
-    let mut rows = vec![false; w * h];
+    let inside: Vec<u32> = mask.data.iter().map(|&v| u32::from(v > 0.5)).collect();
+    // Pixels within r along the row, by prefix sums.
+    let mut rows = vec![0u32; w * h];
+    let mut pre = vec![0u32; w.max(h) + 1];
     for y in 0..h {
         for x in 0..w {
+            pre[x + 1] = pre[x] + inside[y * w + x];
+        }
+        for x in 0..w {
             let (a, b) = (x.saturating_sub(r), (x + r).min(w - 1));
-            rows[y * w + x] = inside[y * w + a..=y * w + b].iter().any(|&v| v);
+            rows[y * w + x] = u32::from(pre[b + 1] > pre[a]);
         }
     }
-    Raster::from_fn(w, h, 1, |x, y, p| {
-        let (a, b) = (y.saturating_sub(r), (y + r).min(h - 1));
-        p[0] = (a..=b).any(|yy| rows[yy * w + x]) as u8 as f32;
-    })
+    let mut out = vec![0.0f32; w * h];
+    for x in 0..w {
+        for y in 0..h {
+            pre[y + 1] = pre[y] + rows[y * w + x];
+        }
+        for y in 0..h {
+            let (a, b) = (y.saturating_sub(r), (y + r).min(h - 1));
+            out[y * w + x] = f32::from(u8::from(pre[b + 1] > pre[a]));
+        }
+    }
+    Raster::from_data("mask", w, h, 1, out).expect("sizes match")
 }
 
 /// Registers several layers, each to its own target, joined at `junctions`, with `pins`.
@@ -161,96 +176,26 @@ pub fn register_layered_with_progress(
     let pin_cells = locate_pins(&prep, pins, params.pin_weight)?;
     let junction_cells = locate_junctions(&prep, junctions)?;
     let mut cur: Vec<Vec<[f64; 2]>> = prep.iter().map(|p| p.lattice.rest.clone()).collect();
-    let mut angles: Vec<Vec<f64>> = prep
-        .iter()
-        .map(|p| vec![0.0; p.lattice.cells.len()])
-        .collect();
-    let levels = prep.iter().map(|p| p.source.len()).min().unwrap_or(1);
-    let push = &params.push;
-    let total = (levels * push.iterations) as u64;
-    for level in (0..levels).rev() {
-        let done_before = ((levels - 1 - level) * push.iterations) as u64;
-        let blocks: Vec<Vec<SourceBlock>> = prep
-            .iter()
-            .map(|p| {
-                p.lattice
-                    .rest
-                    .par_iter()
-                    .map(|&q| {
-                        SourceBlock::new(
-                            &p.source[level],
-                            &p.mask[level],
-                            to_level(q, level),
-                            push.block,
-                        )
-                    })
-                    .collect()
-            })
-            .collect();
-        let r0 = if level + 1 == levels {
-            push.radius
-        } else {
-            push.fine_radius
-        };
-        for k in 0..push.iterations {
-            let radius = push.radius_at(r0, k);
-            #[allow(clippy::type_complexity)]
-            let (pushed, metrics): (Vec<Vec<[f64; 2]>>, Vec<Vec<[[f64; 2]; 2]>>) = (0..prep.len())
-                .map(|li| {
-                    let frozen = frozen_points(&prep[li].lattice, &pin_cells[li]);
-                    push_points(
-                        &prep[li],
-                        &blocks[li],
-                        &cur[li],
-                        &angles[li],
-                        &frozen,
-                        level,
-                        radius,
-                        push,
-                    )
-                })
-                .unzip();
-            let mut cell_pins = pin_cells.clone();
-            for (j, (la, lb)) in junctions.iter().zip(&junction_cells) {
-                let pa = prep[j.a].lattice.interpolate(&pushed[j.a], *la);
-                let pb = prep[j.b].lattice.interpolate(&pushed[j.b], *lb);
-                let goal = [(pa[0] + pb[0]) / 2.0, (pa[1] + pb[1]) / 2.0];
-                for (layer, at) in [(j.a, la), (j.b, lb)] {
-                    cell_pins[layer].push(CellPin {
-                        cell: at.cell,
-                        rest: j.at,
-                        goal,
-                        weight: params.junction_weight,
-                    });
-                }
-            }
-            let mut change: f64 = 0.0;
-            for li in 0..prep.len() {
-                cell_pins[li].sort_by_key(|p| p.cell);
-                let (x, a) = regularize(
-                    &prep[li].lattice,
-                    &pushed[li],
-                    &metrics[li],
-                    &cell_pins[li],
-                    params.rigidity,
-                );
-                change = change.max(
-                    x.iter()
-                        .zip(&cur[li])
-                        .map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1]))
-                        .fold(0.0, f64::max),
-                );
-                cur[li] = x;
-                angles[li] = a;
-            }
-            if change < CONVERGED {
-                break;
-            }
-            if k + 1 < push.iterations {
-                progress(done_before + k as u64 + 1, total);
-            }
+    let n = prep.len();
+    let joint = Joint {
+        layers,
+        prep: &prep,
+        pin_cells: &pin_cells,
+        junctions,
+        junction_cells: &junction_cells,
+        params,
+    };
+    // With occlusion and no junctions the layers do not depend on the ones behind them, so
+    // they are registered front to back, each seeing the final meshes of those in front;
+    // junctions couple the layers, so then all run together (occluders at their current
+    // meshes).
+    if params.occlusion && junctions.is_empty() && n > 1 {
+        for (run, li) in (0..n).rev().enumerate() {
+            let report = |d: u64, t: u64| progress(run as u64 * t + d, n as u64 * t);
+            joint.solve(li..li + 1, &mut cur, &report);
         }
-        progress(done_before + push.iterations as u64, total);
+    } else {
+        joint.solve(0..n, &mut cur, progress);
     }
     Ok(prep
         .into_iter()
@@ -262,48 +207,255 @@ pub fn register_layered_with_progress(
         .collect())
 }
 
+/// The inputs shared by every run of the push/regularize loop.
+struct Joint<'a> {
+    layers: &'a [Layer<'a>],
+    prep: &'a [Prepared],
+    pin_cells: &'a [Vec<CellPin>],
+    junctions: &'a [Junction],
+    junction_cells: &'a [(super::Located, super::Located)],
+    params: &'a ArapParams,
+}
+
+impl Joint<'_> {
+    /// The coarse-to-fine loop over the layers `active` (the others keep their meshes in
+    /// `cur` and only hide what they cover). `progress` counts levels × iterations.
+    fn solve(
+        &self,
+        active: std::ops::Range<usize>,
+        cur: &mut [Vec<[f64; 2]>],
+        progress: &(dyn Fn(u64, u64) + Sync),
+    ) {
+        let (prep, params) = (self.prep, self.params);
+        let mut angles: Vec<Vec<f64>> = prep
+            .iter()
+            .map(|p| vec![0.0; p.lattice.cells.len()])
+            .collect();
+        let levels = prep.iter().map(|p| p.source.len()).min().unwrap_or(1);
+        let push = &params.push;
+        let total = (levels * push.iterations) as u64;
+        for level in (0..levels).rev() {
+            let done_before = ((levels - 1 - level) * push.iterations) as u64;
+            let blocks = self.blocks(&active, level);
+            let r0 = if level + 1 == levels {
+                push.radius
+            } else {
+                push.fine_radius
+            };
+            for k in 0..push.iterations {
+                let radius = push.radius_at(r0, k);
+                let change = self.iterate(&active, &blocks, cur, &mut angles, level, radius);
+                if change < CONVERGED {
+                    break;
+                }
+                if k + 1 < push.iterations {
+                    progress(done_before + k as u64 + 1, total);
+                }
+            }
+            progress(done_before + push.iterations as u64, total);
+        }
+    }
+
+    /// The source blocks of the active layers on `level` (empty for the others).
+    fn blocks(&self, active: &std::ops::Range<usize>, level: usize) -> Vec<Vec<SourceBlock>> {
+        let half = self.params.push.block;
+        (0..self.prep.len())
+            .map(|li| {
+                if !active.contains(&li) {
+                    return Vec::new();
+                }
+                let p = &self.prep[li];
+                p.lattice
+                    .rest
+                    .par_iter()
+                    .map(|&q| {
+                        SourceBlock::new(&p.source[level], &p.mask[level], to_level(q, level), half)
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// One push and regularization of the active layers; returns the largest move (px).
+    fn iterate(
+        &self,
+        active: &std::ops::Range<usize>,
+        blocks: &[Vec<SourceBlock>],
+        cur: &mut [Vec<[f64; 2]>],
+        angles: &mut [Vec<f64>],
+        level: usize,
+        radius: usize,
+    ) -> f64 {
+        let (prep, params) = (self.prep, self.params);
+        let n = prep.len();
+        let mut pushed = vec![Vec::new(); n];
+        let mut metrics = vec![Vec::new(); n];
+        for li in active.clone() {
+            let frozen = frozen_points(&prep[li].lattice, &self.pin_cells[li]);
+            let hidden = (params.occlusion && li + 1 < n).then(|| {
+                occluders(
+                    self.layers,
+                    prep,
+                    cur,
+                    li + 1,
+                    &prep[li].target[level],
+                    level,
+                )
+            });
+            let at = Push {
+                cur: &cur[li],
+                angles: &angles[li],
+                frozen: &frozen,
+                hidden: hidden.as_ref(),
+                level,
+                radius,
+            };
+            (pushed[li], metrics[li]) = push_points(&prep[li], &blocks[li], &at, &params.push);
+        }
+        let mut cell_pins = self.pin_cells.to_vec();
+        for (j, (la, lb)) in self.junctions.iter().zip(self.junction_cells) {
+            let pa = prep[j.a].lattice.interpolate(&pushed[j.a], *la);
+            let pb = prep[j.b].lattice.interpolate(&pushed[j.b], *lb);
+            let goal = [(pa[0] + pb[0]) / 2.0, (pa[1] + pb[1]) / 2.0];
+            for (layer, at) in [(j.a, la), (j.b, lb)] {
+                cell_pins[layer].push(CellPin {
+                    cell: at.cell,
+                    rest: j.at,
+                    goal,
+                    weight: params.junction_weight,
+                });
+            }
+        }
+        let mut change: f64 = 0.0;
+        for li in active.clone() {
+            cell_pins[li].sort_by_key(|p| p.cell);
+            let (x, a) = regularize(
+                &prep[li].lattice,
+                &pushed[li],
+                &metrics[li],
+                &cell_pins[li],
+                params.rigidity,
+            );
+            change = change.max(
+                x.iter()
+                    .zip(&cur[li])
+                    .map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1]))
+                    .fold(0.0, f64::max),
+            );
+            cur[li] = x;
+            angles[li] = a;
+        }
+        change
+    }
+}
+
+/// Where and how one layer's points push in one iteration.
+struct Push<'a> {
+    cur: &'a [[f64; 2]],
+    angles: &'a [f64],
+    frozen: &'a [bool],
+    /// Where the layers in front cover the target (level pixels), if any.
+    hidden: Option<&'a Raster>,
+    level: usize,
+    radius: usize,
+}
+
 /// One push of every control point of a layer: its block matched in the target at the
-/// point's current position and rotation, on pyramid level `level`.
-#[allow(clippy::too_many_arguments)]
+/// point's current position and rotation, on pyramid level `at.level`. With `at.hidden`,
+/// the samples under the layers in front do not count and the point's metric is scaled by
+/// the share of its block that was seen.
 fn push_points(
     p: &Prepared,
     blocks: &[SourceBlock],
-    cur: &[[f64; 2]],
-    angles: &[f64],
-    frozen: &[bool],
-    level: usize,
-    radius: usize,
+    at: &Push,
     push: &PushParams,
 ) -> (Vec<[f64; 2]>, Vec<[[f64; 2]; 2]>) {
-    let subpixel = push.subpixel;
-    let frames = point_frames(&p.lattice, angles);
+    let (cur, level, radius, subpixel) = (at.cur, at.level, at.radius, push.subpixel);
+    let frames = point_frames(&p.lattice, at.angles);
     let scale = (1usize << level) as f64;
+    let target = &p.target[level];
     (0..cur.len())
         .into_par_iter()
         .map(|i| {
             let b = &blocks[i];
             let iso = |w: f64| [[w, 0.0], [0.0, w]];
-            if frozen[i] {
+            if at.frozen[i] {
                 return (cur[i], iso(1.0));
             }
             if !informative(b, &push.prefilter_at(level), level) {
                 return (cur[i], iso(UNINFORMED_WEIGHT));
             }
             let c = to_level(cur[i], level);
-            match best_shift(b, &p.target[level], c, frames[i], radius, subpixel) {
-                Some(m) => {
+            let found = match at.hidden {
+                None => best_shift(b, target, c, frames[i], radius, subpixel).map(|m| (m, 1.0)),
+                Some(h) => best_shift_visible(b, target, h, c, frames[i], radius, subpixel)
+                    .map(|(m, seen)| (m, seen as f64 / b.count as f64)),
+            };
+            match found {
+                Some((m, share)) => {
                     let d = [
                         m.shift[0] as f64 + m.refine[0],
                         m.shift[1] as f64 + m.refine[1],
                     ];
                     let q = frame_point([0.0, 0.0], frames[i], d);
-                    let m = target_metric(b.tensor, frames[i]);
+                    let mut m = target_metric(b.tensor, frames[i]);
+                    if share < 1.0 {
+                        m = m.map(|row| row.map(|v| v * share));
+                    }
                     ([cur[i][0] + scale * q[0], cur[i][1] + scale * q[1]], m)
                 }
                 None => (cur[i], iso(UNINFORMED_WEIGHT)),
             }
         })
         .unzip()
+}
+
+/// Where the layers `front..` cover the target on pyramid level `level` (1 inside, one
+/// channel, the size of `like`): each front layer's mask carried through its current
+/// lattice mesh (a pixel covered by a deformed triangle reads the mask at the same
+/// barycentric point of the rest triangle).
+fn occluders(
+    layers: &[Layer],
+    prep: &[Prepared],
+    cur: &[Vec<[f64; 2]>],
+    front: usize,
+    like: &Raster,
+    level: usize,
+) -> Raster {
+    let (w, h) = like.size();
+    let mut out = vec![0.0f32; w * h];
+    for li in front..prep.len() {
+        let lat = &prep[li].lattice;
+        let pos: Vec<[f64; 2]> = cur[li].iter().map(|&q| to_level(q, level)).collect();
+        let tris: Vec<[u32; 3]> = lat
+            .triangles()
+            .iter()
+            .map(|t| t.map(|i| i as u32))
+            .collect();
+        let ids = rasterize(&pos, &tris, w, h);
+        let mask = layers[li].mask;
+        out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+            for (x, o) in row.iter_mut().enumerate() {
+                let t = ids[y * w + x];
+                if *o > 0.5 || t == NO_TRIANGLE {
+                    continue;
+                }
+                let tri = tris[t as usize];
+                let Some(b) = barycentric(&pos, tri, [x as f64, y as f64]) else {
+                    continue;
+                };
+                let mut r = [0.0f64; 2];
+                for (k, &v) in tri.iter().enumerate() {
+                    r[0] += b[k] * lat.rest[v as usize][0];
+                    r[1] += b[k] * lat.rest[v as usize][1];
+                }
+                let mut px = [0.0f32];
+                sample_bilinear(mask, r[0] as f32, r[1] as f32, &mut px);
+                *o = f32::from(u8::from(px[0] > 0.5));
+            }
+        });
+    }
+    Raster::from_data("occluders", w, h, 1, out).expect("sizes match")
 }
 
 /// Weight of a control point that cannot push (flat block) in its squares' first fit.

@@ -18,6 +18,10 @@ pub struct QuadraticParams {
     pub push: PushParams,
     /// Weight of a pin in the least-squares fit (each pushed point weighs 1).
     pub pin_weight: f64,
+    /// Levenberg–Marquardt steps of the direct refinement on the finest level after the
+    /// push/fit loop ([`super::direct`]; 0: the paper's form, the loop alone). Not run
+    /// with pins (they are balanced against the pushes in the loop's fit).
+    pub direct: usize,
 }
 
 impl Default for QuadraticParams {
@@ -29,10 +33,11 @@ impl Default for QuadraticParams {
                 fine_levels: 1,
                 radius: 6,
                 levels: 3,
-                iterations: 30,
+                iterations: 8,
                 ..PushParams::default()
             },
             pin_weight: 20.0,
+            direct: 20,
         }
     }
 }
@@ -96,22 +101,29 @@ pub fn register_with_progress(
     let total = (levels * push.iterations) as u64;
     for level in (0..levels).rev() {
         let done_before = ((levels - 1 - level) * push.iterations) as u64;
+        // On coarse levels the lattice is thinned to one point per 2^level (the blocks there
+        // cover 2^level times more source pixels, so neighbours would repeat each other);
+        // the points left out get an empty block.
+        let stride = 1i64 << level;
+        let on_level = |p: &[f64; 2]| {
+            let gx = ((p[0] - origin[0]) / spacing).round() as i64;
+            let gy = ((p[1] - origin[1]) / spacing).round() as i64;
+            gx % stride == 0 && gy % stride == 0
+        };
         let blocks: Vec<SourceBlock> = points
             .par_iter()
-            .map(|&q| SourceBlock::new(&src[level], &msk[level], to_level(q, level), push.block))
+            .map(|q| {
+                if on_level(q) {
+                    SourceBlock::new(&src[level], &msk[level], to_level(*q, level), push.block)
+                } else {
+                    SourceBlock::empty(push.block)
+                }
+            })
             .collect();
-        // On coarse levels the lattice is thinned to one point per 2^level (the blocks there
-        // cover 2^level times more source pixels, so neighbours would repeat each other).
-        let stride = 1i64 << level;
         informative = blocks
             .iter()
-            .zip(&points)
-            .map(|(b, p)| {
-                let gx = ((p[0] - origin[0]) / spacing).round() as i64;
-                let gy = ((p[1] - origin[1]) / spacing).round() as i64;
-                gx % stride == 0
-                    && gy % stride == 0
-                    && crate::arap::informative_block(b, &push.prefilter_at(level), level)
+            .map(|b| {
+                b.count > 0 && crate::arap::informative_block(b, &push.prefilter_at(level), level)
             })
             .collect();
         if informative.iter().filter(|&&b| b).count() < 6 {
@@ -186,6 +198,9 @@ pub fn register_with_progress(
             }
         }
         progress(done_before + push.iterations as u64, total);
+    }
+    if params.direct > 0 && pins.is_empty() {
+        d = super::direct::refine(&d, &src[0], &msk[0], &tgt[0], params.direct);
     }
     Ok(QuadraticRegistration {
         d,
