@@ -20,7 +20,9 @@
 //! Departures, all options or documented: the target is sampled in each point's current
 //! rotated frame (the paper compares axis-aligned blocks); the least-SSD shift is refined
 //! to sub-pixel by a parabola (`subpixel`); a block whose source content is flat (no ink
-//! within the distance clamp) does not push.
+//! within the distance clamp) does not push; in a layered registration a layer's blocks
+//! ignore the target where the layers in front cover it (`occlusion`,
+//! [`block::ssd_surface_visible`]).
 
 pub mod block;
 pub mod lattice;

@@ -23,7 +23,7 @@ pub(crate) mod pyramid;
 pub mod synthetic;
 pub(crate) mod trws;
 
-use crate::warp::{sample_clamped, Field};
+use crate::warp::{sample_clamped, sample_clamped1, Field};
 use crate::RegisterError;
 use ffd::Grid;
 use inkgraph_raster::Raster;
@@ -212,28 +212,31 @@ fn register_level(
     current
 }
 
-/// `cost(x) = weight(x) · ‖fixed(x) − moving(pos(x) + d)‖²`.
-fn cost_image(
+/// One row `y` of `cost(x) = weight(x) · ‖fixed(x) − moving(pos(x) + d)‖²`.
+fn cost_row(
     fixed: &Raster,
     moving: &Raster,
     weight: &[f32],
     pos: &[[f32; 2]],
     d: [f32; 2],
+    y: usize,
     cost: &mut [f32],
 ) {
-    let ch = fixed.channels;
+    let (ch, w) = (fixed.channels, fixed.width);
+    let row = y * w..(y + 1) * w;
+    let (weight, pos) = (&weight[row.clone()], &pos[row]);
     if ch == 1 {
-        for (((c, &wt), p), &f) in cost.iter_mut().zip(weight).zip(pos).zip(&fixed.data) {
-            let mut v = [0.0f32];
-            sample_clamped(moving, p[0] + d[0], p[1] + d[1], &mut v);
-            *c = wt * (f - v[0]) * (f - v[0]);
+        let f = &fixed.data[y * w..(y + 1) * w];
+        for (((c, &wt), p), &f) in cost.iter_mut().zip(weight).zip(pos).zip(f) {
+            let v = sample_clamped1(moving, p[0] + d[0], p[1] + d[1]);
+            *c = wt * (f - v) * (f - v);
         }
         return;
     }
     let mut px = vec![0.0f32; ch];
     for (i, ((c, &wt), p)) in cost.iter_mut().zip(weight).zip(pos).enumerate() {
         sample_clamped(moving, p[0] + d[0], p[1] + d[1], &mut px);
-        let f = &fixed.data[i * ch..(i + 1) * ch];
+        let f = &fixed.data[(y * w + i) * ch..(y * w + i + 1) * ch];
         *c = wt
             * f.iter()
                 .zip(&px)
@@ -287,12 +290,16 @@ fn unary_costs(
     let per_label: Vec<Vec<f32>> = (0..nl)
         .into_par_iter()
         .map_init(
-            || (vec![0.0f32; fixed.pixels()], Vec::new()),
-            |(cost, tmp), l| {
+            || (Vec::new(), Vec::new()),
+            |(row, tmp), l| {
                 let d = [((l % n) as f32 - r) * step, ((l / n) as f32 - r) * step];
-                cost_image(fixed, moving, weight, &pos, d, cost);
                 let mut out = vec![0.0f32; grid.nodes()];
-                grid.project(cost, tmp, &mut out);
+                grid.project_rows(
+                    |y, c| cost_row(fixed, moving, weight, &pos, d, y, c),
+                    row,
+                    tmp,
+                    &mut out,
+                );
                 out
             },
         )
@@ -330,6 +337,15 @@ mod tests {
     }
 
     proptest::proptest! {
+        /// The one-channel sampler is the general one, bit for bit.
+        #[test]
+        fn the_one_channel_sampler_is_the_general_one(x in -3.0f32..12.0, y in -3.0f32..9.0, w in 1usize..9, h in 1usize..7) {
+            let img = Raster::from_fn(w, h, 1, |i, j, p| p[0] = ((i * 5 + j * 3) % 7) as f32 / 7.0);
+            let mut a = [0.0f32];
+            sample_clamped(&img, x, y, &mut a);
+            proptest::prop_assert_eq!(sample_clamped1(&img, x, y).to_bits(), a[0].to_bits());
+        }
+
         #[test]
         fn sample_clamped_matches_the_raster_sampler(x in -3.0f32..12.0, y in -3.0f32..9.0, w in 1usize..9, h in 1usize..7) {
             let img = Raster::from_fn(w, h, 2, |i, j, p| {

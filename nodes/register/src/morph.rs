@@ -10,7 +10,7 @@
 //! fixed point of `p ← x − D_κ(p)`, `D_κ = Σ w φ_κ·`, started at `x − D_κ(x)` (it
 //! converges where `D_κ` is contracting, `|∇D_κ| < 1`, which a fold-free morph has).
 
-use crate::warp::{sample_clamped, Field};
+use crate::warp::{sample_clamped, sample_clamped1, Field};
 use crate::RegisterError;
 use inkgraph_raster::{sample, Filter, Raster};
 use rayon::prelude::*;
@@ -93,6 +93,7 @@ pub fn nway_morph(
                 for x in 0..width {
                     let [sx, sy] = inverse(d, x, y, params);
                     match params.filter {
+                        Filter::Bilinear if ch == 1 => px[0] = sample_clamped1(img, sx, sy),
                         Filter::Bilinear => sample_clamped(img, sx, sy, &mut px),
                         Filter::Bicubic => sample(img, params.filter, sx, sy, &mut px),
                     }

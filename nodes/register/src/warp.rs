@@ -132,6 +132,25 @@ pub(crate) fn sample_clamped(img: &Raster, x: f32, y: f32, out: &mut [f32]) {
     }
 }
 
+/// [`sample_clamped`] of a one-channel raster (the same arithmetic), returning the value.
+#[inline]
+pub(crate) fn sample_clamped1(img: &Raster, x: f32, y: f32) -> f32 {
+    let (w, h) = (img.width, img.height);
+    let x = x.clamp(0.0, (w - 1) as f32);
+    let y = y.clamp(0.0, (h - 1) as f32);
+    let (x0, y0) = (x as usize, y as usize);
+    let (fx, fy) = (x - x0 as f32, y - y0 as f32);
+    let dx = usize::from(x0 + 1 < w);
+    let dy = usize::from(y0 + 1 < h) * w;
+    let o = y0 * w + x0;
+    let d = &img.data;
+    let (a, b) = (d[o], d[o + dx]);
+    let (c, e) = (d[o + dy], d[o + dy + dx]);
+    let top = a + (b - a) * fx;
+    let bot = c + (e - c) * fx;
+    top + (bot - top) * fy
+}
+
 fn check_inputs(
     src: &Raster,
     mask: Option<&Raster>,

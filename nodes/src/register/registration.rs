@@ -262,7 +262,7 @@ node! {
     /// Layered ARAP registration: one lattice per layer (back to front), each pushed only
     /// by its own layer's pixels inside its mask, so an occluding layer does not drag the
     /// one behind it; the lattices are joined at junctions (soft point constraints).
-    pub mod arap_layered = "register.arap_layered", cites CITE_LAYERED;
+    pub mod arap_layered = "register.arap_layered", cites CITE_LAYERED, version(2);
     params {
         /// Lattice square side, px (at most each shape's smaller side).
         spacing: usize = 16, min = 2, max = 512;
@@ -282,6 +282,8 @@ node! {
         pins: Vec<f64> = vec![];
         /// Junctions, 4 numbers each: layer a, layer b, source x, y (a point in both lattices that both must move alike).
         junctions: Vec<f64> = vec![];
+        /// A layer's blocks ignore the target pixels that the layers in front cover at their meshes, and their SSD is the mean over the pixels counted; without junctions the layers are registered front to back (false: every layer matches the whole target, ToonSynth's form).
+        occlusion: bool = true;
     }
     inputs {
         /// Each layer's drawing, back to front (all the target's size).
@@ -309,7 +311,10 @@ node! {
         let sources: Vec<Raster> = inp.sources.iter().map(|i| grey(i)).collect();
         let masks: Vec<Raster> = inp.masks.iter().map(|i| mask(i)).collect();
         let t = grey(inp.target);
-        let params = arap_params(p.spacing, p.levels, p.iterations, p.rigidity, p.block, p.radius, p.prefilter);
+        let params = ArapParams {
+            occlusion: p.occlusion,
+            ..arap_params(p.spacing, p.levels, p.iterations, p.rigidity, p.block, p.radius, p.prefilter)
+        };
         let pins = pins5(&p.pins, n)?;
         let joins = junctions(&p.junctions, n)?;
         let mut renames = Vec::new();
@@ -369,14 +374,16 @@ node! {
     /// x' = A p + Q p² + m·xy + t (12 parameters) as the regularizer, fitted by least
     /// squares to the pushed control points in extended coordinates (x, y, x², y², xy, 1).
     /// Outputs D (2×6) and the target rectified by D (residual extraction, §6).
-    pub mod quadratic = "register.quadratic", cites CITE_QUADRATIC;
+    pub mod quadratic = "register.quadratic", cites CITE_QUADRATIC, version(2);
     params {
         /// Control point spacing, px.
         spacing: usize = 5, min = 2, max = 512;
         /// Pyramid levels (fewer if the image is small).
         levels: usize = 3, min = 1, max = 8;
         /// Push/fit iterations per level.
-        iterations: usize = 30, min = 1, max = 1000;
+        iterations: usize = 8, min = 1, max = 1000;
+        /// Levenberg–Marquardt steps of the direct refinement of D on the intensities after the push/fit loop (0: the loop alone, the paper's form; not run with pins).
+        direct: usize = 20, min = 0, max = 1000;
         /// What the coarse levels compare: "distance", "blur" or "intensity".
         prefilter: PrefilterKind = PrefilterKind::Distance;
         /// Manual pins, 4 numbers each: source x, y, target x, y (px).
@@ -408,11 +415,12 @@ node! {
         let params = QuadraticParams {
             spacing: p.spacing,
             push: PushParams { prefilter: prefilter(p.prefilter), levels: p.levels, iterations: p.iterations, ..d.push },
+            direct: p.direct,
             ..d
         };
         let pins: Vec<([f64; 2], [f64; 2])> = pins4(&p.pins, 0)?.into_iter().map(|q| (q.at, q.to)).collect();
         let renames = pairs(&[("points", "mask")]);
-        let names = Names { renames: &renames, params: &["spacing", "levels", "iterations", "prefilter", "pins"] };
+        let names = Names { renames: &renames, params: &["spacing", "levels", "iterations", "direct", "prefilter", "pins"] };
         let reg = rq::register_with_progress(&s, &m, &t, &params, &pins, &|a, b| ctx.progress(a, b))
             .map_err(|e| node_err(e, &names))?;
         let rectified = rq::rectify(&crate::register::raster(inp.target), &reg.d, Filter::Bilinear)

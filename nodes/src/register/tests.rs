@@ -161,6 +161,12 @@ fn images_of_different_sizes_are_refused_naming_the_port() {
     );
     expect_input(r, "source", "target is 96x96 but source is 80x80");
     let r = run_op(
+        "register.dense",
+        &[],
+        vec![vec![ring(96)], vec![ring(96)], vec![disk(80)]],
+    );
+    expect_input(r, "mask", "80x80");
+    let r = run_op(
         "register.arap_layered",
         &[],
         vec![

@@ -134,8 +134,9 @@ pub fn register_layered(
 }
 
 /// [`register_layered`] reporting `progress(done, total)` after every push/regularize
-/// iteration: `total` is levels × iterations, and a level that stops early counts all its
-/// iterations as done.
+/// iteration: `total` is levels × iterations (times the number of layers when they are
+/// registered one after another, front to back: occlusion on, no junctions), and a level
+/// that stops early counts all its iterations as done.
 pub fn register_layered_with_progress(
     layers: &[Layer],
     junctions: &[Junction],

@@ -98,13 +98,36 @@ impl Grid {
 
     /// `Σ_x B_i(x) B_j(y) cost(x, y)` for every control point (the transpose of
     /// [`Grid::add_field`]), into `out` (`nodes`). `tmp` holds `height · nx` values.
+    #[cfg(test)]
     pub fn project(&self, cost: &[f32], tmp: &mut Vec<f32>, out: &mut [f32]) {
+        let w = self.x.first.len();
+        let mut row_buf = Vec::new();
+        self.project_rows(
+            |y, row| row.copy_from_slice(&cost[y * w..(y + 1) * w]),
+            &mut row_buf,
+            tmp,
+            out,
+        );
+    }
+
+    /// [`Grid::project`] of a cost image produced row by row: `row(y, buf)` fills row
+    /// `y` (`width` values), so the whole image is never stored. The same sums, in the
+    /// same order.
+    pub fn project_rows(
+        &self,
+        mut row: impl FnMut(usize, &mut [f32]),
+        row_buf: &mut Vec<f32>,
+        tmp: &mut Vec<f32>,
+        out: &mut [f32],
+    ) {
         let (w, nx) = (self.x.first.len(), self.x.nodes);
         tmp.clear();
         tmp.resize(self.y.first.len() * nx, 0.0);
-        for (y, row) in cost.chunks_exact(w).enumerate() {
+        row_buf.resize(w, 0.0);
+        for y in 0..self.y.first.len() {
+            row(y, row_buf);
             let t = &mut tmp[y * nx..(y + 1) * nx];
-            for (x, &v) in row.iter().enumerate() {
+            for (x, &v) in row_buf.iter().enumerate() {
                 let (f, b) = (self.x.first[x], self.x.weights[x]);
                 for (a, wa) in b.iter().enumerate() {
                     t[f + a] += wa * v;
