@@ -3,6 +3,7 @@
 //! near a line but not on it still sees a slope towards it).
 
 use inkgraph_raster::Raster;
+use rayon::prelude::*;
 
 /// The image block matching runs on, computed from the luminance of an image.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -91,26 +92,27 @@ pub fn gaussian_blur(img: &Raster, sigma: f32) -> Raster {
 /// Huttenlocher 2012, 1D lower envelope of parabolas along columns then rows). With no
 /// `true` pixel at all every distance is `f64::INFINITY`.
 pub fn squared_distance(seeds: &[bool], w: usize, h: usize) -> Vec<f64> {
-    let mut d: Vec<f64> = seeds
-        .iter()
-        .map(|&s| if s { 0.0 } else { f64::INFINITY })
+    if w == 0 || h == 0 {
+        return Vec::new();
+    }
+    // Columns then rows; every line is independent, so they run in parallel and the
+    // result does not depend on the thread count.
+    let cols: Vec<Vec<f64>> = (0..w)
+        .into_par_iter()
+        .map(|x| {
+            let line: Vec<f64> = (0..h)
+                .map(|y| if seeds[y * w + x] { 0.0 } else { f64::INFINITY })
+                .collect();
+            let mut out = vec![0.0; h];
+            envelope(&line, &mut out);
+            out
+        })
         .collect();
-    let mut line = vec![0.0; w.max(h)];
-    let mut out = vec![0.0; w.max(h)];
-    for x in 0..w {
-        for y in 0..h {
-            line[y] = d[y * w + x];
-        }
-        envelope(&line[..h], &mut out[..h]);
-        for y in 0..h {
-            d[y * w + x] = out[y];
-        }
-    }
-    for y in 0..h {
-        line[..w].copy_from_slice(&d[y * w..(y + 1) * w]);
-        envelope(&line[..w], &mut out[..w]);
-        d[y * w..(y + 1) * w].copy_from_slice(&out[..w]);
-    }
+    let mut d = vec![0.0f64; w * h];
+    d.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        let line: Vec<f64> = cols.iter().map(|c| c[y]).collect();
+        envelope(&line, row);
+    });
     d
 }
 

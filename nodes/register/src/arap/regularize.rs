@@ -93,7 +93,12 @@ impl Rigid {
 
     #[inline]
     pub fn apply(&self, p: [f64; 2]) -> [f64; 2] {
-        let (s, c) = self.angle.sin_cos();
+        self.apply_sc(self.angle.sin_cos(), p)
+    }
+
+    /// [`Rigid::apply`] with `(sin, cos)` of the angle given.
+    #[inline]
+    fn apply_sc(&self, (s, c): (f64, f64), p: [f64; 2]) -> [f64; 2] {
         let (x, y) = (p[0] - self.pc[0], p[1] - self.pc[1]);
         [self.qc[0] + c * x - s * y, self.qc[1] + s * x + c * y]
     }
@@ -161,6 +166,8 @@ pub fn regularize(
                 }
             })
             .collect();
+        // Each square's rotation once (`Rigid::apply` would take it at every corner).
+        let sc: Vec<(f64, f64)> = fits.iter().map(|f| f.angle.sin_cos()).collect();
         x = lat
             .point_cells
             .iter()
@@ -168,7 +175,7 @@ pub fn regularize(
             .map(|(i, cells)| {
                 let mut s = [0.0; 2];
                 for &c in cells {
-                    let q = fits[c].apply(lat.rest[i]);
+                    let q = fits[c].apply_sc(sc[c], lat.rest[i]);
                     s = [s[0] + q[0], s[1] + q[1]];
                 }
                 let n = cells.len() as f64;
