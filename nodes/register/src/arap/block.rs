@@ -221,7 +221,7 @@ fn window(target: &Raster, centre: [f64; 2], frame: [[f64; 2]; 2], w: i64) -> Ve
 /// zeros, NaN and those take the library's path, keeping the sign of zero).
 #[inline]
 fn floor_f32(x: f32) -> f32 {
-    if x == 0.0 || !(x.abs() < 8_388_608.0) {
+    if x == 0.0 || x.is_nan() || x.abs() >= 8_388_608.0 {
         return x.floor();
     }
     let t = x as i32 as f32;

@@ -117,8 +117,8 @@ fn gradients(img: &Raster) -> (Raster, Raster) {
     (g(1, 0), g(0, 1))
 }
 
-/// The normal equations at one `D` (in the samples' frame): mean squared residual,
-/// `JᵀJ`, `Jᵀr`, and how many pixels landed inside the target.
+/// The normal equations at one `D` (in the samples' frame), over the pixels that land
+/// inside the target: mean squared residual, `JᵀJ` and `Jᵀr` (both per pixel).
 struct Normal {
     energy: f64,
     h: SMatrix<f64, 12, 12>,
