@@ -61,7 +61,7 @@ fn inverse_undoes_registered_deformations() {
 }
 
 /// The accuracy target, outline RMS ≤ 0.5 px and D within 2 %, on seeds 10–15.
-/// Measured (release, with the direct refinement): 0.05–0.21 px, 0.2–0.73 %. The push/fit
+/// Measured (release, with the direct refinement): 0.06–0.21 px, 0.23–0.71 %. The push/fit
 /// loop alone (`direct: 0`, the paper's form) missed on seed 11 (0.61 px, 2.1 %): on an
 /// outline only the pencil grain locates the tangential modes (q₁₁x² against t on a
 /// square), and block matching converges slowly there.
