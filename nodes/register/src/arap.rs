@@ -20,7 +20,9 @@
 //! Departures, all options or documented: the target is sampled in each point's current
 //! rotated frame (the paper compares axis-aligned blocks); the least-SSD shift is refined
 //! to sub-pixel by a parabola (`subpixel`); a block whose source content is flat (no ink
-//! within the distance clamp) does not push.
+//! within the distance clamp) does not push; in a layered registration a layer's blocks
+//! ignore the target where the layers in front cover it (`occlusion`,
+//! [`block::ssd_surface_visible`]).
 
 pub mod block;
 pub mod lattice;
@@ -152,6 +154,11 @@ pub struct ArapParams {
     pub pin_weight: f64,
     /// Weight of a junction in the rigid fits of both layers' squares.
     pub junction_weight: f64,
+    /// Layered registration (layers back to front): a layer's blocks do not count the
+    /// target samples that the layers in front of it cover at their current meshes, and
+    /// their SSD is the mean over the samples counted (a departure from ToonSynth §3.1,
+    /// whose layers are matched against the whole target; `false` gives that form).
+    pub occlusion: bool,
 }
 
 impl Default for ArapParams {
@@ -162,6 +169,7 @@ impl Default for ArapParams {
             rigidity: 10,
             pin_weight: 20.0,
             junction_weight: 4.0,
+            occlusion: true,
         }
     }
 }
@@ -236,4 +244,5 @@ pub(crate) type SolveInputs = (
     Vec<inkgraph_raster::Raster>,
 );
 
+pub(crate) use solve::dilate as dilate_mask;
 pub(crate) use solve::informative as informative_block;

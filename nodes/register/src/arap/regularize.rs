@@ -4,7 +4,6 @@
 //! where the squares it belongs to put it. Repeating it makes the lattice stiffer.
 
 use super::lattice::Lattice;
-use rayon::prelude::*;
 
 /// A weighted point constraint inside one square: `rest` should map to `goal` (pins,
 /// junctions of the layered model).
@@ -94,7 +93,12 @@ impl Rigid {
 
     #[inline]
     pub fn apply(&self, p: [f64; 2]) -> [f64; 2] {
-        let (s, c) = self.angle.sin_cos();
+        self.apply_sc(self.angle.sin_cos(), p)
+    }
+
+    /// [`Rigid::apply`] with `(sin, cos)` of the angle given.
+    #[inline]
+    fn apply_sc(&self, (s, c): (f64, f64), p: [f64; 2]) -> [f64; 2] {
         let (x, y) = (p[0] - self.pc[0], p[1] - self.pc[1]);
         [self.qc[0] + c * x - s * y, self.qc[1] + s * x + c * y]
     }
@@ -138,9 +142,11 @@ pub fn regularize(
     let mut x = goal.to_vec();
     let mut angles = vec![0.0; lat.cells.len()];
     for round in 0..rounds.max(1) {
+        // Sequential: a square's fit costs well under a microsecond, less than waking the
+        // thread pool (which, on a loaded machine, waits for a descheduled worker).
         let fits: Vec<Rigid> = lat
             .cells
-            .par_iter()
+            .iter()
             .enumerate()
             .map(|(ci, ids)| {
                 let lo = pins.partition_point(|p| p.cell < ci);
@@ -160,14 +166,16 @@ pub fn regularize(
                 }
             })
             .collect();
+        // Each square's rotation once (`Rigid::apply` would take it at every corner).
+        let sc: Vec<(f64, f64)> = fits.iter().map(|f| f.angle.sin_cos()).collect();
         x = lat
             .point_cells
-            .par_iter()
+            .iter()
             .enumerate()
             .map(|(i, cells)| {
                 let mut s = [0.0; 2];
                 for &c in cells {
-                    let q = fits[c].apply(lat.rest[i]);
+                    let q = fits[c].apply_sc(sc[c], lat.rest[i]);
                     s = [s[0] + q[0], s[1] + q[1]];
                 }
                 let n = cells.len() as f64;
