@@ -1,0 +1,22 @@
+//! ToonSynth kernels (Dvorožňák et al. 2018, thesis ch. 6): skeletal motion from BVH,
+//! retargeting onto one canonical topology, orthographic projection, the 2D bone-space
+//! pose with its difference `⊖`, and search and vote over pose sub-sequences.
+//!
+//! Engine-free. Each module cites what it implements:
+//!
+//! | module | what | source |
+//! |---|---|---|
+//! | [`bvh`] | BVH parser with `line:col` errors | Biovision hierarchy format |
+//! | [`motion`] | 3D skeleton, forward kinematics, resampling (slerp) | ToonSynth §3, §4 (slow motion) |
+//! | [`rig`] | joint maps, topology checks, orthographic cameras, 2D motions | ToonSynth §3.2 |
+//! | [`pose2`] | root, bone lengths and rotations; `P_p = S_p ⊖ S_o` | ToonSynth §3.1, Fig. 7 |
+//! | [`search`] | Kovar et al. 2002 distance, search and vote | ToonSynth §3.2, Fig. 5 |
+
+pub mod bvh;
+mod error;
+pub mod motion;
+pub mod pose2;
+pub mod rig;
+pub mod search;
+
+pub use error::ToonError;
