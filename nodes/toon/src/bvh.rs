@@ -118,17 +118,29 @@ fn tokens(text: &str) -> Vec<Tok<'_>> {
             let brace = ch == '{' || ch == '}';
             if ch.is_whitespace() || brace {
                 if let Some(s) = start.take() {
-                    out.push(Tok { text: &line[s..ci], line: li + 1, col: s + 1 });
+                    out.push(Tok {
+                        text: &line[s..ci],
+                        line: li + 1,
+                        col: s + 1,
+                    });
                 }
                 if brace {
-                    out.push(Tok { text: &line[ci..ci + 1], line: li + 1, col: ci + 1 });
+                    out.push(Tok {
+                        text: &line[ci..ci + 1],
+                        line: li + 1,
+                        col: ci + 1,
+                    });
                 }
             } else if start.is_none() {
                 start = Some(ci);
             }
         }
         if let Some(s) = start {
-            out.push(Tok { text: &line[s..], line: li + 1, col: s + 1 });
+            out.push(Tok {
+                text: &line[s..],
+                line: li + 1,
+                col: s + 1,
+            });
         }
     }
     out
@@ -168,7 +180,11 @@ impl<'a> Cursor<'a> {
     fn expect(&mut self, word: &str) -> Result<Tok<'a>, ToonError> {
         let t = self.next(&format!("`{word}`"))?;
         if !t.text.eq_ignore_ascii_case(word) {
-            return Err(self.err_at(t.line, t.col, format!("expected `{word}`, found `{}`", t.text)));
+            return Err(self.err_at(
+                t.line,
+                t.col,
+                format!("expected `{word}`, found `{}`", t.text),
+            ));
         }
         Ok(t)
     }
@@ -176,7 +192,11 @@ impl<'a> Cursor<'a> {
         let t = self.next(what)?;
         match t.text.parse::<f64>() {
             Ok(v) if v.is_finite() => Ok(v),
-            _ => Err(self.err_at(t.line, t.col, format!("expected {what}, found `{}`", t.text))),
+            _ => Err(self.err_at(
+                t.line,
+                t.col,
+                format!("expected {what}, found `{}`", t.text),
+            )),
         }
     }
     fn peek(&self) -> Option<&str> {
@@ -199,13 +219,19 @@ pub fn parse(name: &str, text: &str, limits: BvhLimits) -> Result<Bvh, ToonError
     let mut joints = Vec::new();
     joint_body(&mut c, &mut joints, None, limits)?;
     if let Some(w) = c.peek() {
-        return Err(c.err(format!("expected `MOTION` after the root joint, found `{w}`")));
+        return Err(c.err(format!(
+            "expected `MOTION` after the root joint, found `{w}`"
+        )));
     }
     let Some(motion_line) = motion_line else {
         return Err(c.err_at(last, 1, "the file has no MOTION section"));
     };
     let (frame_time, frames) = motion(name, text, motion_line, &joints, limits)?;
-    Ok(Bvh { joints, frame_time, frames })
+    Ok(Bvh {
+        joints,
+        frame_time,
+        frames,
+    })
 }
 
 /// The hierarchy's text, and the 0-based line index where `MOTION` stands.
@@ -232,22 +258,31 @@ fn joint_body(
         return Err(c.err_at(name.line, name.col, "the joint has no name"));
     }
     if joints.iter().any(|j: &Joint| j.name == name.text) {
-        return Err(c.err_at(name.line, name.col, format!("joint `{}` is declared twice", name.text)));
+        return Err(c.err_at(
+            name.line,
+            name.col,
+            format!("joint `{}` is declared twice", name.text),
+        ));
     }
     if joints.len() >= limits.max_joints {
-        return Err(c.err_at(name.line, name.col, format!("more than {} joints", limits.max_joints)));
+        return Err(c.err_at(
+            name.line,
+            name.col,
+            format!("more than {} joints", limits.max_joints),
+        ));
     }
     c.expect("{")?;
     c.expect("OFFSET")?;
     let offset = vec3(c)?;
     c.expect("CHANNELS")?;
     let n = c.next("a channel count")?;
-    let n_ch: usize = n
-        .text
-        .parse()
-        .ok()
-        .filter(|&k| k <= 6)
-        .ok_or_else(|| c.err_at(n.line, n.col, format!("expected a channel count 0..=6, found `{}`", n.text)))?;
+    let n_ch: usize = n.text.parse().ok().filter(|&k| k <= 6).ok_or_else(|| {
+        c.err_at(
+            n.line,
+            n.col,
+            format!("expected a channel count 0..=6, found `{}`", n.text),
+        )
+    })?;
     let mut channels = Vec::with_capacity(n_ch);
     for _ in 0..n_ch {
         let t = c.next("a channel name")?;
@@ -256,12 +291,23 @@ fn joint_body(
         channels.push(ch);
     }
     let me = joints.len();
-    joints.push(Joint { name: name.text.to_string(), parent, offset, channels, end_site: false });
+    joints.push(Joint {
+        name: name.text.to_string(),
+        parent,
+        offset,
+        channels,
+        end_site: false,
+    });
     children(c, joints, me, limits)
 }
 
 /// The children of joint `me`, up to and including its closing brace.
-fn children(c: &mut Cursor<'_>, joints: &mut Vec<Joint>, me: usize, limits: BvhLimits) -> Result<(), ToonError> {
+fn children(
+    c: &mut Cursor<'_>,
+    joints: &mut Vec<Joint>,
+    me: usize,
+    limits: BvhLimits,
+) -> Result<(), ToonError> {
     loop {
         let t = c.next("`JOINT`, `End Site` or `}`")?;
         match t.text {
@@ -274,17 +320,31 @@ fn children(c: &mut Cursor<'_>, joints: &mut Vec<Joint>, me: usize, limits: BvhL
                 let offset = vec3(c)?;
                 c.expect("}")?;
                 let name = format!("{}_end", joints[me].name);
-                joints.push(Joint { name, parent: Some(me), offset, channels: vec![], end_site: true });
+                joints.push(Joint {
+                    name,
+                    parent: Some(me),
+                    offset,
+                    channels: vec![],
+                    end_site: true,
+                });
             }
             w => {
-                return Err(c.err_at(t.line, t.col, format!("expected `JOINT`, `End Site` or `}}`, found `{w}`")))
+                return Err(c.err_at(
+                    t.line,
+                    t.col,
+                    format!("expected `JOINT`, `End Site` or `}}`, found `{w}`"),
+                ))
             }
         }
     }
 }
 
 fn vec3(c: &mut Cursor<'_>) -> Result<DVec3, ToonError> {
-    Ok(DVec3::new(c.number("a number")?, c.number("a number")?, c.number("a number")?))
+    Ok(DVec3::new(
+        c.number("a number")?,
+        c.number("a number")?,
+        c.number("a number")?,
+    ))
 }
 
 /// The MOTION section, starting at 0-based line `at`: frame count, frame time, frames.
@@ -301,22 +361,44 @@ fn motion(
         col,
         detail: d,
     };
-    let mut lines = text.lines().enumerate().skip(at + 1).filter(|(_, l)| !l.trim().is_empty());
-    let header = |lines: &mut dyn Iterator<Item = (usize, &str)>, key: &str| -> Result<(usize, f64), ToonError> {
-        let (i, l) = lines.next().ok_or_else(|| err(at, 1, format!("MOTION has no `{key}` line")))?;
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .skip(at + 1)
+        .filter(|(_, l)| !l.trim().is_empty());
+    let header = |lines: &mut dyn Iterator<Item = (usize, &str)>,
+                  key: &str|
+     -> Result<(usize, f64), ToonError> {
+        let (i, l) = lines
+            .next()
+            .ok_or_else(|| err(at, 1, format!("MOTION has no `{key}` line")))?;
         let rest = l.trim_start();
         let col = l.len() - rest.len() + 1;
         let Some(v) = rest.strip_prefix(key) else {
-            return Err(err(i, col, format!("expected `{key}`, found `{}`", rest.trim())));
+            return Err(err(
+                i,
+                col,
+                format!("expected `{key}`, found `{}`", rest.trim()),
+            ));
         };
         let v = v.trim();
         let x = v.parse::<f64>().ok().filter(|x| x.is_finite() && *x >= 0.0);
-        x.map(|x| (i, x)).ok_or_else(|| err(i, col + key.len(), format!("`{key}` needs a non-negative number, found `{v}`")))
+        x.map(|x| (i, x)).ok_or_else(|| {
+            err(
+                i,
+                col + key.len(),
+                format!("`{key}` needs a non-negative number, found `{v}`"),
+            )
+        })
     };
     let (fi, count) = header(&mut lines, "Frames:")?;
     let (ti, frame_time) = header(&mut lines, "Frame Time:")?;
     if count.fract() != 0.0 {
-        return Err(err(fi, 1, format!("`Frames:` must be a whole number, found {count}")));
+        return Err(err(
+            fi,
+            1,
+            format!("`Frames:` must be a whole number, found {count}"),
+        ));
     }
     if frame_time <= 0.0 {
         return Err(err(ti, 1, "`Frame Time:` must be positive".into()));
@@ -324,7 +406,14 @@ fn motion(
     let n_ch: usize = joints.iter().map(|j| j.channels.len()).sum();
     let count = count as usize;
     if count.saturating_mul(n_ch.max(1)) > limits.max_values {
-        return Err(err(fi, 1, format!("{count} frames of {n_ch} channels exceed the limit of {} values", limits.max_values)));
+        return Err(err(
+            fi,
+            1,
+            format!(
+                "{count} frames of {n_ch} channels exceed the limit of {} values",
+                limits.max_values
+            ),
+        ));
     }
     let mut frames = Vec::with_capacity(count);
     for (i, l) in lines {
@@ -332,19 +421,48 @@ fn motion(
         for (k, w) in l.split_whitespace().enumerate() {
             let v = w.parse::<f64>().ok().filter(|v| v.is_finite());
             let col = w.as_ptr() as usize - l.as_ptr() as usize + 1;
-            row.push(v.ok_or_else(|| err(i, col, format!("frame {}: value {} is `{w}`, not a number", frames.len(), k + 1)))?);
+            row.push(v.ok_or_else(|| {
+                err(
+                    i,
+                    col,
+                    format!(
+                        "frame {}: value {} is `{w}`, not a number",
+                        frames.len(),
+                        k + 1
+                    ),
+                )
+            })?);
         }
         if row.len() != n_ch {
-            return Err(err(i, 1, format!("frame {} has {} values, the hierarchy has {n_ch} channels", frames.len(), row.len())));
+            return Err(err(
+                i,
+                1,
+                format!(
+                    "frame {} has {} values, the hierarchy has {n_ch} channels",
+                    frames.len(),
+                    row.len()
+                ),
+            ));
         }
         if frames.len() == count {
-            return Err(err(i, 1, format!("more frames than `Frames: {count}` declares")));
+            return Err(err(
+                i,
+                1,
+                format!("more frames than `Frames: {count}` declares"),
+            ));
         }
         frames.push(row);
     }
     if frames.len() != count {
         let last = text.lines().count();
-        return Err(err(last.saturating_sub(1), 1, format!("`Frames: {count}` declared, the file holds {}", frames.len())));
+        return Err(err(
+            last.saturating_sub(1),
+            1,
+            format!(
+                "`Frames: {count}` declared, the file holds {}",
+                frames.len()
+            ),
+        ));
     }
     Ok((frame_time, frames))
 }

@@ -61,7 +61,10 @@ impl Motion3 {
             .frames
             .iter()
             .map(|row| {
-                let mut pose = Pose3 { translation: Vec::with_capacity(b.joints.len()), rotation: Vec::with_capacity(b.joints.len()) };
+                let mut pose = Pose3 {
+                    translation: Vec::with_capacity(b.joints.len()),
+                    rotation: Vec::with_capacity(b.joints.len()),
+                };
                 for (j, joint) in b.joints.iter().enumerate() {
                     let (mut t, mut r) = (joint.offset, DQuat::IDENTITY);
                     for (k, &ch) in joint.channels.iter().enumerate() {
@@ -104,18 +107,28 @@ impl Motion3 {
     pub fn resample(&self, fps: f64, speed: f64) -> Result<Motion3, ToonError> {
         for (param, v) in [("fps", fps), ("speed", speed)] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(ToonError::Param { param: param.into(), detail: format!("must be positive, got {v}") });
+                return Err(ToonError::Param {
+                    param: param.into(),
+                    detail: format!("must be positive, got {v}"),
+                });
             }
         }
         if self.poses.is_empty() {
-            return Err(ToonError::Frames { input: "motion".into(), detail: "has no frames".into() });
+            return Err(ToonError::Frames {
+                input: "motion".into(),
+                detail: "has no frames".into(),
+            });
         }
         let span = self.duration() / speed;
         let n = (span * fps + 1e-9).floor() as usize + 1;
         let poses = (0..n)
             .map(|k| self.pose_at(k as f64 / fps * speed * self.fps))
             .collect();
-        Ok(Motion3 { skeleton: self.skeleton.clone(), fps, poses })
+        Ok(Motion3 {
+            skeleton: self.skeleton.clone(),
+            fps,
+            poses,
+        })
     }
 
     /// The pose at fractional source frame `s` (clamped to the clip).
@@ -129,8 +142,18 @@ impl Motion3 {
             return a.clone();
         }
         Pose3 {
-            translation: a.translation.iter().zip(&b.translation).map(|(p, q)| p.lerp(*q, t)).collect(),
-            rotation: a.rotation.iter().zip(&b.rotation).map(|(p, q)| p.slerp(*q, t)).collect(),
+            translation: a
+                .translation
+                .iter()
+                .zip(&b.translation)
+                .map(|(p, q)| p.lerp(*q, t))
+                .collect(),
+            rotation: a
+                .rotation
+                .iter()
+                .zip(&b.rotation)
+                .map(|(p, q)| p.slerp(*q, t))
+                .collect(),
         }
     }
 }
@@ -142,7 +165,10 @@ pub fn fk(s: &Skeleton, pose: &Pose3) -> Vec<DVec3> {
     for j in 0..s.len() {
         let (p, r) = match s.parents[j] {
             None => (pose.translation[j], pose.rotation[j]),
-            Some(q) => (pos[q] + rot[q] * pose.translation[j], rot[q] * pose.rotation[j]),
+            Some(q) => (
+                pos[q] + rot[q] * pose.translation[j],
+                rot[q] * pose.rotation[j],
+            ),
         };
         pos.push(p);
         rot.push(r);

@@ -63,7 +63,11 @@ impl Pose2 {
                 }
             }
         }
-        Pose2 { root, length, angle }
+        Pose2 {
+            root,
+            length,
+            angle,
+        }
     }
 
     /// Joint positions (2D forward kinematics).
@@ -90,8 +94,18 @@ impl Pose2 {
     pub fn minus(&self, base: &Pose2) -> PoseDelta {
         PoseDelta {
             root: [self.root[0] - base.root[0], self.root[1] - base.root[1]],
-            length: self.length.iter().zip(&base.length).map(|(a, b)| a - b).collect(),
-            angle: self.angle.iter().zip(&base.angle).map(|(a, b)| wrap(a - b)).collect(),
+            length: self
+                .length
+                .iter()
+                .zip(&base.length)
+                .map(|(a, b)| a - b)
+                .collect(),
+            angle: self
+                .angle
+                .iter()
+                .zip(&base.angle)
+                .map(|(a, b)| wrap(a - b))
+                .collect(),
         }
     }
 
@@ -99,8 +113,18 @@ impl Pose2 {
     pub fn plus(&self, d: &PoseDelta) -> Pose2 {
         Pose2 {
             root: [self.root[0] + d.root[0], self.root[1] + d.root[1]],
-            length: self.length.iter().zip(&d.length).map(|(a, b)| (a + b).max(0.0)).collect(),
-            angle: self.angle.iter().zip(&d.angle).map(|(a, b)| a + b).collect(),
+            length: self
+                .length
+                .iter()
+                .zip(&d.length)
+                .map(|(a, b)| (a + b).max(0.0))
+                .collect(),
+            angle: self
+                .angle
+                .iter()
+                .zip(&d.angle)
+                .map(|(a, b)| a + b)
+                .collect(),
         }
     }
 }
@@ -109,7 +133,10 @@ impl PoseDelta {
     /// The linear blend `Σ w_k d_k` (weights are normalised to sum 1). Fails on no deltas,
     /// negative weights, weights summing to zero, or deltas of different skeletons.
     pub fn blend(ds: &[&PoseDelta], w: &[f64]) -> Result<PoseDelta, ToonError> {
-        let bad = |d: String| ToonError::Param { param: "weights".into(), detail: d };
+        let bad = |d: String| ToonError::Param {
+            param: "weights".into(),
+            detail: d,
+        };
         if ds.is_empty() || ds.len() != w.len() {
             return Err(bad(format!("{} deltas and {} weights", ds.len(), w.len())));
         }
@@ -124,7 +151,11 @@ impl PoseDelta {
         if ds.iter().any(|d| d.length.len() != n || d.angle.len() != n) {
             return Err(bad("deltas of skeletons of different sizes".into()));
         }
-        let mut out = PoseDelta { root: [0.0; 2], length: vec![0.0; n], angle: vec![0.0; n] };
+        let mut out = PoseDelta {
+            root: [0.0; 2],
+            length: vec![0.0; n],
+            angle: vec![0.0; n],
+        };
         for (d, &wk) in ds.iter().zip(w) {
             let a = wk / sum;
             out.root[0] += a * d.root[0];

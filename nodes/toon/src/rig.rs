@@ -20,7 +20,9 @@ pub struct JointMap {
 
 /// Where `needle` first appears in `text`, 1-based.
 fn locate(text: &str, needle: &str) -> (usize, usize) {
-    let Some(at) = text.find(needle) else { return (1, 1) };
+    let Some(at) = text.find(needle) else {
+        return (1, 1);
+    };
     let line = text[..at].matches('\n').count() + 1;
     let col = at - text[..at].rfind('\n').map_or(0, |p| p + 1) + 1;
     (line, col)
@@ -38,7 +40,12 @@ impl JointMap {
         for (i, (c, _)) in m.joints.iter().enumerate() {
             if m.joints[..i].iter().any(|(d, _)| d == c) {
                 let (line, col) = locate(text, &format!("\"{c}\""));
-                return Err(ToonError::JointMap { source_name: name.into(), line, col, detail: format!("canonical joint `{c}` is mapped twice") });
+                return Err(ToonError::JointMap {
+                    source_name: name.into(),
+                    line,
+                    col,
+                    detail: format!("canonical joint `{c}` is mapped twice"),
+                });
             }
         }
         Ok(m)
@@ -55,18 +62,37 @@ pub struct Rig {
 
 /// Binds `map` (parsed from `map_text`, named `map_name`) to `skel`. Fails, naming the
 /// joint and its place in the map, on a joint the skeleton lacks or on a second root.
-pub fn bind(map: &JointMap, map_name: &str, map_text: &str, skel: &Skeleton) -> Result<Rig, ToonError> {
+pub fn bind(
+    map: &JointMap,
+    map_name: &str,
+    map_text: &str,
+    skel: &Skeleton,
+) -> Result<Rig, ToonError> {
     let err = |needle: &str, detail: String| {
         let (line, col) = locate(map_text, &format!("\"{needle}\""));
-        ToonError::JointMap { source_name: map_name.into(), line, col, detail }
+        ToonError::JointMap {
+            source_name: map_name.into(),
+            line,
+            col,
+            detail,
+        }
     };
     let mut source = Vec::with_capacity(map.joints.len());
     for (canon, src) in &map.joints {
-        let j = skel
-            .index(src)
-            .ok_or_else(|| err(src, format!("joint `{src}` (for `{canon}`) is not in the skeleton")))?;
+        let j = skel.index(src).ok_or_else(|| {
+            err(
+                src,
+                format!("joint `{src}` (for `{canon}`) is not in the skeleton"),
+            )
+        })?;
         if let Some(k) = source.iter().position(|&s| s == j) {
-            return Err(err(src, format!("joint `{src}` is mapped twice (`{}` and `{canon}`)", map.joints[k].0)));
+            return Err(err(
+                src,
+                format!(
+                    "joint `{src}` is mapped twice (`{}` and `{canon}`)",
+                    map.joints[k].0
+                ),
+            ));
         }
         source.push(j);
     }
@@ -89,24 +115,54 @@ pub fn bind(map: &JointMap, map_name: &str, map_text: &str, skel: &Skeleton) -> 
         };
         parents.push(p);
     }
-    let roots: Vec<&str> = names.iter().zip(&parents).filter(|(_, p)| p.is_none()).map(|(n, _)| n.as_str()).collect();
+    let roots: Vec<&str> = names
+        .iter()
+        .zip(&parents)
+        .filter(|(_, p)| p.is_none())
+        .map(|(n, _)| n.as_str())
+        .collect();
     if roots.len() != 1 {
         let first = roots.get(1).copied().unwrap_or("");
-        return Err(err(first, format!("the map needs exactly one root joint, it has {}: {}", roots.len(), roots.join(", "))));
+        return Err(err(
+            first,
+            format!(
+                "the map needs exactly one root joint, it has {}: {}",
+                roots.len(),
+                roots.join(", ")
+            ),
+        ));
     }
-    Ok(Rig { skeleton: Skeleton { names, parents }, source })
+    Ok(Rig {
+        skeleton: Skeleton { names, parents },
+        source,
+    })
 }
 
 /// Checks that two canonical skeletons share one topology (names and parents).
 pub fn same_topology(a: &Skeleton, b: &Skeleton) -> Result<(), ToonError> {
     if a.names != b.names {
-        let miss: Vec<&String> = a.names.iter().filter(|n| !b.names.contains(n)).chain(b.names.iter().filter(|n| !a.names.contains(n))).collect();
-        return Err(ToonError::Topology { detail: format!("joints present in only one: {miss:?}") });
+        let miss: Vec<&String> = a
+            .names
+            .iter()
+            .filter(|n| !b.names.contains(n))
+            .chain(b.names.iter().filter(|n| !a.names.contains(n)))
+            .collect();
+        return Err(ToonError::Topology {
+            detail: format!("joints present in only one: {miss:?}"),
+        });
     }
     for (i, n) in a.names.iter().enumerate() {
         if a.parents[i] != b.parents[i] {
-            let name = |s: &Skeleton, p: Option<usize>| p.map_or("none".to_string(), |p| s.names[p].clone());
-            return Err(ToonError::Topology { detail: format!("`{n}` has parent `{}` in one and `{}` in the other", name(a, a.parents[i]), name(b, b.parents[i])) });
+            let name = |s: &Skeleton, p: Option<usize>| {
+                p.map_or("none".to_string(), |p| s.names[p].clone())
+            };
+            return Err(ToonError::Topology {
+                detail: format!(
+                    "`{n}` has parent `{}` in one and `{}` in the other",
+                    name(a, a.parents[i]),
+                    name(b, b.parents[i])
+                ),
+            });
         }
     }
     Ok(())
@@ -147,11 +203,20 @@ impl Camera {
     }
     pub fn project(&self, p: DVec3) -> [f64; 2] {
         let [u, v] = Camera::uv(self.view, p);
-        [self.scale * u + self.origin[0], self.scale * v + self.origin[1]]
+        [
+            self.scale * u + self.origin[0],
+            self.scale * v + self.origin[1],
+        ]
     }
     /// The camera that fits every frame of `motions` into `width × height` pixels with a
     /// `margin` fraction on each side, one scale for all (source and target must share it).
-    pub fn fit(view: View, motions: &[&Motion3], width: f64, height: f64, margin: f64) -> Result<Camera, ToonError> {
+    pub fn fit(
+        view: View,
+        motions: &[&Motion3],
+        width: f64,
+        height: f64,
+        margin: f64,
+    ) -> Result<Camera, ToonError> {
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
         for m in motions {
             for f in 0..m.poses.len() {
@@ -166,7 +231,10 @@ impl Camera {
         }
         let span = [hi[0] - lo[0], hi[1] - lo[1]];
         if !(span[0].is_finite() && span[1].is_finite()) || span[0].max(span[1]) <= 0.0 {
-            return Err(ToonError::Frames { input: "motions".into(), detail: "no extent to fit (no frames, or every joint at one point)".into() });
+            return Err(ToonError::Frames {
+                input: "motions".into(),
+                detail: "no extent to fit (no frames, or every joint at one point)".into(),
+            });
         }
         let avail = [width * (1.0 - 2.0 * margin), height * (1.0 - 2.0 * margin)];
         let scale = (avail[0] / span[0].max(1e-12)).min(avail[1] / span[1].max(1e-12));
@@ -174,7 +242,11 @@ impl Camera {
             width / 2.0 - scale * (lo[0] + hi[0]) / 2.0,
             height / 2.0 - scale * (lo[1] + hi[1]) / 2.0,
         ];
-        Ok(Camera { view, scale, origin })
+        Ok(Camera {
+            view,
+            scale,
+            origin,
+        })
     }
 }
 
@@ -195,5 +267,9 @@ pub fn project(m: &Motion3, rig: &Rig, cam: &Camera) -> Motion2 {
             rig.source.iter().map(|&j| cam.project(w[j])).collect()
         })
         .collect();
-    Motion2 { skeleton: rig.skeleton.clone(), fps: m.fps, frames }
+    Motion2 {
+        skeleton: rig.skeleton.clone(),
+        fps: m.fps,
+        frames,
+    }
 }

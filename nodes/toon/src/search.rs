@@ -19,7 +19,9 @@ fn window(k: usize, n: usize, len: usize) -> impl Iterator<Item = usize> {
 
 /// A window's points, centred on their centroid.
 fn cloud(m: &Motion2, k: usize, n: usize) -> Vec<[f64; 2]> {
-    let mut pts: Vec<[f64; 2]> = window(k, n, m.frames.len()).flat_map(|f| m.frames[f].iter().copied()).collect();
+    let mut pts: Vec<[f64; 2]> = window(k, n, m.frames.len())
+        .flat_map(|f| m.frames[f].iter().copied())
+        .collect();
     let c = pts.iter().fold([0.0; 2], |a, p| [a[0] + p[0], a[1] + p[1]]);
     let c = [c[0] / pts.len() as f64, c[1] / pts.len() as f64];
     for p in &mut pts {
@@ -32,14 +34,20 @@ fn cloud(m: &Motion2, k: usize, n: usize) -> Vec<[f64; 2]> {
 /// Kovar et al.'s distance between source window `i` and target window `k`.
 pub fn distance(src: &Motion2, i: usize, tgt: &Motion2, k: usize, n: usize) -> f64 {
     let (a, b) = (cloud(src, i, n), cloud(tgt, k, n));
-    a.iter().zip(&b).map(|(p, q)| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sum()
+    a.iter()
+        .zip(&b)
+        .map(|(p, q)| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2))
+        .sum()
 }
 
 fn check(src: &Motion2, tgt: &Motion2) -> Result<(), ToonError> {
     crate::rig::same_topology(&src.skeleton, &tgt.skeleton)?;
     for (name, m) in [("source", src), ("target", tgt)] {
         if m.frames.is_empty() {
-            return Err(ToonError::Frames { input: name.into(), detail: "has no frames".into() });
+            return Err(ToonError::Frames {
+                input: name.into(),
+                detail: "has no frames".into(),
+            });
         }
     }
     Ok(())
@@ -55,7 +63,11 @@ pub fn search(src: &Motion2, tgt: &Motion2, n: usize) -> Result<Vec<(usize, f64)
             let b = cloud(tgt, k, n);
             let mut best = (0, f64::INFINITY);
             for (i, a) in srcs.iter().enumerate() {
-                let d: f64 = a.iter().zip(&b).map(|(p, q)| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sum();
+                let d: f64 = a
+                    .iter()
+                    .zip(&b)
+                    .map(|(p, q)| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2))
+                    .sum();
                 if d < best.1 {
                     best = (i, d);
                 }
@@ -71,19 +83,21 @@ pub fn vote(matches: &[usize], n: usize, src_len: usize) -> Vec<Vec<(usize, f64)
     let len = matches.len();
     (0..len)
         .map(|k| {
-            let mut got: Vec<(usize, f64)> = Vec::new();
-            let lo = k.saturating_sub(n);
-            let hi = (k + n).min(len - 1);
-            let w = 1.0 / (hi - lo + 1) as f64;
-            for kp in lo..=hi {
-                let f = (matches[kp] as i64 + k as i64 - kp as i64).clamp(0, src_len as i64 - 1) as usize;
+            let mut got: Vec<(usize, usize)> = Vec::new();
+            let (lo, hi) = (k.saturating_sub(n), (k + n).min(len - 1));
+            for (kp, &m) in matches.iter().enumerate().take(hi + 1).skip(lo) {
+                let f = (m as i64 + k as i64 - kp as i64).clamp(0, src_len as i64 - 1)
+                    as usize;
                 match got.iter_mut().find(|(s, _)| *s == f) {
-                    Some(e) => e.1 += w,
-                    None => got.push((f, w)),
+                    Some(e) => e.1 += 1,
+                    None => got.push((f, 1)),
                 }
             }
             got.sort_by_key(|e| e.0);
-            got
+            let total = (hi - lo + 1) as f64;
+            got.into_iter()
+                .map(|(f, c)| (f, c as f64 / total))
+                .collect()
         })
         .collect()
 }

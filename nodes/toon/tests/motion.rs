@@ -55,14 +55,22 @@ fn rotation_channels_compose_in_the_listed_order() {
     // Z then X (as listed): R = Rz(90) · Rx(90). Applied to +x: Rx leaves it, Rz turns it
     // to +y. The other order would give +y as well for +x, so use the +y offset: Rx(90)
     // turns +y to +z, Rz leaves +z.
-    let text = ARM.replace("OFFSET 2 0 0", "OFFSET 0 2 0").replace("5 0 0 0 0 0 90 0 0", "0 0 0 0 0 0 90 90 0");
+    let text = ARM
+        .replace("OFFSET 2 0 0", "OFFSET 0 2 0")
+        .replace("5 0 0 0 0 0 90 0 0", "0 0 0 0 0 0 90 90 0");
     let m = Motion3::from_bvh(&parse("arm.bvh", &text, BvhLimits::default()).unwrap());
-    assert!(close(m.world(1)[2], DVec3::new(0.0, 1.0, 2.0)), "{:?}", m.world(1));
+    assert!(
+        close(m.world(1)[2], DVec3::new(0.0, 1.0, 2.0)),
+        "{:?}",
+        m.world(1)
+    );
 }
 
 fn bvh_err(text: &str) -> (usize, usize, String) {
     match parse("bad.bvh", text, BvhLimits::default()) {
-        Err(ToonError::Bvh { line, col, detail, .. }) => (line, col, detail),
+        Err(ToonError::Bvh {
+            line, col, detail, ..
+        }) => (line, col, detail),
         other => panic!("expected a BVH error, got {other:?}"),
     }
 }
@@ -74,7 +82,10 @@ fn malformed_files_give_located_errors() {
     assert!(d.contains("unknown channel `Wrotation`"), "{d}");
     let (l, _, d) = bvh_err(&ARM.replace("5 0 0 0 0 0 90 0 0", "5 0 0 0 0 0 90 0"));
     assert_eq!(l, 20, "{d}");
-    assert!(d.contains("frame 1 has 8 values") && d.contains("9 channels"), "{d}");
+    assert!(
+        d.contains("frame 1 has 8 values") && d.contains("9 channels"),
+        "{d}"
+    );
     let (l, c, d) = bvh_err(&ARM.replace("5 0 0 0 0 0 90 0 0", "5 0 0 0 0 0 9x 0 0"));
     assert_eq!((l, c), (20, 13), "{d}");
     let (_, _, d) = bvh_err(&ARM.replace("Frames: 2", "Frames: 3"));
@@ -85,20 +96,35 @@ fn malformed_files_give_located_errors() {
     assert_eq!(l, 6);
     assert!(d.contains("declared twice"), "{d}");
     let (_, _, d) = bvh_err(&ARM.replace("MOTION\n", ""));
-    assert!(d.contains("expected `MOTION`") || d.contains("no MOTION"), "{d}");
+    assert!(
+        d.contains("expected `MOTION`") || d.contains("no MOTION"),
+        "{d}"
+    );
 }
 
 #[test]
 fn hostile_frame_counts_are_refused_before_allocating() {
-    let limits = BvhLimits { max_joints: 16, max_values: 1000 };
-    let e = parse("big.bvh", &ARM.replace("Frames: 2", "Frames: 99999999999"), limits).unwrap_err();
+    let limits = BvhLimits {
+        max_joints: 16,
+        max_values: 1000,
+    };
+    let e = parse(
+        "big.bvh",
+        &ARM.replace("Frames: 2", "Frames: 99999999999"),
+        limits,
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("exceed the limit"), "{e}");
 }
 
 fn shared(sub: &str) -> Option<std::path::PathBuf> {
     let root = std::env::var_os("INKGRAPH_SHARED_DATA")?;
     let dir = std::path::PathBuf::from(root).join(sub);
-    assert!(dir.is_dir(), "INKGRAPH_SHARED_DATA is set but {} is missing", dir.display());
+    assert!(
+        dir.is_dir(),
+        "INKGRAPH_SHARED_DATA is set but {} is missing",
+        dir.display()
+    );
     Some(dir)
 }
 
@@ -118,22 +144,49 @@ fn every_shared_mocap_file_parses_and_retargets() {
     };
     let mut seen = 0;
     let mut canon = None;
-    for (sub, map) in [("xia_cmu_skeleton", "cmu.ron"), ("cmu_131_3dsmax", "cmu_3dsmax.ron")] {
+    for (sub, map) in [
+        ("xia_cmu_skeleton", "cmu.ron"),
+        ("cmu_131_3dsmax", "cmu_3dsmax.ron"),
+    ] {
         let (jm, jt) = load_map(map);
-        let mut files: Vec<_> = std::fs::read_dir(dir.join(sub)).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "bvh")).collect();
+        let mut files: Vec<_> = std::fs::read_dir(dir.join(sub))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "bvh"))
+            .collect();
         files.sort();
         for f in files {
             let text = std::fs::read_to_string(&f).unwrap();
             let b = parse(&f.display().to_string(), &text, BvhLimits::default()).unwrap();
-            assert_eq!(b.joints.iter().filter(|j| !j.end_site).count(), 31, "{}", f.display());
+            assert_eq!(
+                b.joints.iter().filter(|j| !j.end_site).count(),
+                31,
+                "{}",
+                f.display()
+            );
             let m = Motion3::from_bvh(&b);
             assert!(m.poses.len() >= 100);
             for fr in [0, m.poses.len() / 2, m.poses.len() - 1] {
                 let w = m.world(fr);
                 for (j, joint) in b.joints.iter().enumerate() {
-                    if let (Some(p), true) = (joint.parent, joint.channels.iter().all(|c| !matches!(c, inkgraph_toon::bvh::Channel::Xposition | inkgraph_toon::bvh::Channel::Yposition | inkgraph_toon::bvh::Channel::Zposition))) {
+                    if let (Some(p), true) = (
+                        joint.parent,
+                        joint.channels.iter().all(|c| {
+                            !matches!(
+                                c,
+                                inkgraph_toon::bvh::Channel::Xposition
+                                    | inkgraph_toon::bvh::Channel::Yposition
+                                    | inkgraph_toon::bvh::Channel::Zposition
+                            )
+                        }),
+                    ) {
                         let l = (w[j] - w[p]).length();
-                        assert!((l - joint.offset.length()).abs() < 1e-9, "{} {}", f.display(), joint.name);
+                        assert!(
+                            (l - joint.offset.length()).abs() < 1e-9,
+                            "{} {}",
+                            f.display(),
+                            joint.name
+                        );
                     }
                 }
             }
@@ -146,7 +199,10 @@ fn every_shared_mocap_file_parses_and_retargets() {
             let cam = Camera::fit(View::Right, &[&m], 512.0, 512.0, 0.1).unwrap();
             let m2 = project(&m, &rig, &cam);
             for p in m2.frames.iter().flatten() {
-                assert!((51.0..=461.5).contains(&p[0]) && (51.0..=461.5).contains(&p[1]), "{p:?}");
+                assert!(
+                    (51.0..=461.5).contains(&p[0]) && (51.0..=461.5).contains(&p[1]),
+                    "{p:?}"
+                );
             }
             seen += 1;
         }
@@ -161,17 +217,38 @@ fn joint_map_errors_name_the_joint_and_its_place() {
     let text = "JointMap(joints: [\n  (\"root\", \"base\"),\n  (\"hand\", \"wrist\"),\n])";
     let jm = JointMap::parse("map.ron", text).unwrap();
     let e = bind(&jm, "map.ron", text, &m.skeleton).unwrap_err();
-    assert_eq!(e.to_string(), "map.ron:3:12: joint `wrist` (for `hand`) is not in the skeleton");
+    assert_eq!(
+        e.to_string(),
+        "map.ron:3:12: joint `wrist` (for `hand`) is not in the skeleton"
+    );
     let e = JointMap::parse("map.ron", "JointMap(joints: [(\"a\", \"b\"),, ])").unwrap_err();
     assert!(e.to_string().starts_with("map.ron:1:"), "{e}");
     let two_roots = "JointMap(joints: [(\"a\", \"shoulder\"), (\"b\", \"shoulder_end\")])";
     let jm = JointMap::parse("m.ron", two_roots).unwrap();
-    assert!(bind(&jm, "m.ron", two_roots, &m.skeleton).is_ok(), "shoulder is an ancestor of its end site");
+    assert!(
+        bind(&jm, "m.ron", two_roots, &m.skeleton).is_ok(),
+        "shoulder is an ancestor of its end site"
+    );
     let other = "JointMap(joints: [(\"a\", \"base\"), (\"b\", \"shoulder\")])";
-    let a = bind(&JointMap::parse("m", other).unwrap(), "m", other, &m.skeleton).unwrap();
+    let a = bind(
+        &JointMap::parse("m", other).unwrap(),
+        "m",
+        other,
+        &m.skeleton,
+    )
+    .unwrap();
     let swapped = "JointMap(joints: [(\"b\", \"base\"), (\"a\", \"shoulder\")])";
-    let b2 = bind(&JointMap::parse("m", swapped).unwrap(), "m", swapped, &m.skeleton).unwrap();
-    assert!(matches!(same_topology(&a.skeleton, &b2.skeleton), Err(ToonError::Topology { .. })));
+    let b2 = bind(
+        &JointMap::parse("m", swapped).unwrap(),
+        "m",
+        swapped,
+        &m.skeleton,
+    )
+    .unwrap();
+    assert!(matches!(
+        same_topology(&a.skeleton, &b2.skeleton),
+        Err(ToonError::Topology { .. })
+    ));
 }
 
 #[test]
