@@ -10,12 +10,18 @@
 //! | [`motion`] | 3D skeleton, forward kinematics, resampling (slerp) | ToonSynth §3, §4 (slow motion) |
 //! | [`rig`] | joint maps, topology checks, orthographic cameras, 2D motions | ToonSynth §3.2 |
 //! | [`pose2`] | root, bone lengths and rotations; `P_p = S_p ⊖ S_o` | ToonSynth §3.1, Fig. 7 |
+//! | [`charcfg`] | drawn rest skeletons (`char_cfg.yaml`) | AnimatedDrawings data |
+//! | [`puppet`] | layered template puppet, 2D linear blend skinning | ToonSynth §3.1, Fig. 4; §4 ladder step 1 |
+//! | [`render`] | posed puppet pictures and G_seg labels | ToonSynth §3.2 |
 //! | [`search`] | Kovar et al. 2002 distance, search and vote | ToonSynth §3.2, Fig. 5 |
 
 pub mod bvh;
+pub mod charcfg;
 mod error;
 pub mod motion;
 pub mod pose2;
+pub mod puppet;
+pub mod render;
 pub mod rig;
 pub mod search;
 

@@ -168,3 +168,28 @@ impl PoseDelta {
         Ok(out)
     }
 }
+
+/// A skeletal frame retargeted onto a drawn character: the frame's root position and bone
+/// rotations, with the drawing's bone lengths (`rest`) foreshortened as the frame's
+/// projection foreshortens them (`projected / (scale · length_3d)`). The drawing keeps its
+/// proportions; the motion keeps its angles.
+pub fn retarget_onto(rest: &Pose2, frame: &Pose2, length_3d: &[f64], scale: f64) -> Pose2 {
+    let length = rest
+        .length
+        .iter()
+        .zip(&frame.length)
+        .zip(length_3d)
+        .map(|((&r, &p), &l)| {
+            if l > 1e-12 {
+                r * (p / (scale * l)).min(1.0)
+            } else {
+                r
+            }
+        })
+        .collect();
+    Pose2 {
+        root: frame.root,
+        length,
+        angle: frame.angle.clone(),
+    }
+}

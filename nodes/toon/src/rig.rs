@@ -96,23 +96,28 @@ pub fn bind(
         }
         source.push(j);
     }
-    // Order canonical joints so that parents come first: by source hierarchy order.
-    let mut order: Vec<usize> = (0..source.len()).collect();
-    order.sort_by_key(|&k| source[k]);
-    let source: Vec<usize> = order.iter().map(|&k| source[k]).collect();
-    let names: Vec<String> = order.iter().map(|&k| map.joints[k].0.clone()).collect();
+    // Canonical joints keep the map's order, so every skeleton bound by one map has one
+    // joint order; a parent must be listed before its children.
+    let names: Vec<String> = map.joints.iter().map(|j| j.0.clone()).collect();
     let mut parents = Vec::with_capacity(source.len());
-    for &j in &source {
+    for (k, &j) in source.iter().enumerate() {
         let mut a = skel.parents[j];
         let p = loop {
             match a {
                 None => break None,
                 Some(q) => match source.iter().position(|&s| s == q) {
-                    Some(k) => break Some(k),
+                    Some(pk) => break Some(pk),
                     None => a = skel.parents[q],
                 },
             }
         };
+        if let Some(pk) = p.filter(|&pk| pk > k) {
+            let (c, pn) = (&names[k], &names[pk]);
+            return Err(err(
+                &map.joints[k].1,
+                format!("`{c}` is listed before its parent `{pn}`: list parents first"),
+            ));
+        }
         parents.push(p);
     }
     let roots: Vec<&str> = names
@@ -272,4 +277,16 @@ pub fn project(m: &Motion3, rig: &Rig, cam: &Camera) -> Motion2 {
         fps: m.fps,
         frames,
     }
+}
+
+/// Each canonical bone's 3D length in `m` (from frame 0; forward kinematics keeps bones
+/// rigid), indexed by the bone's child joint (0 for the root).
+pub fn bone_lengths_3d(m: &Motion3, rig: &Rig) -> Vec<f64> {
+    let w = m.world(0);
+    rig.skeleton
+        .parents
+        .iter()
+        .enumerate()
+        .map(|(j, p)| p.map_or(0.0, |p| (w[rig.source[j]] - w[rig.source[p]]).length()))
+        .collect()
 }

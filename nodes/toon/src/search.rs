@@ -86,8 +86,7 @@ pub fn vote(matches: &[usize], n: usize, src_len: usize) -> Vec<Vec<(usize, f64)
             let mut got: Vec<(usize, usize)> = Vec::new();
             let (lo, hi) = (k.saturating_sub(n), (k + n).min(len - 1));
             for (kp, &m) in matches.iter().enumerate().take(hi + 1).skip(lo) {
-                let f = (m as i64 + k as i64 - kp as i64).clamp(0, src_len as i64 - 1)
-                    as usize;
+                let f = (m as i64 + k as i64 - kp as i64).clamp(0, src_len as i64 - 1) as usize;
                 match got.iter_mut().find(|(s, _)| *s == f) {
                     Some(e) => e.1 += 1,
                     None => got.push((f, 1)),

@@ -191,7 +191,7 @@ fn every_shared_mocap_file_parses_and_retargets() {
                 }
             }
             let rig = bind(&jm, map, &jt, &m.skeleton).unwrap();
-            assert_eq!(rig.skeleton.len(), 16);
+            assert_eq!(rig.skeleton.len(), 15);
             match &canon {
                 None => canon = Some(rig.skeleton.clone()),
                 Some(c) => same_topology(c, &rig.skeleton).unwrap(),
@@ -237,7 +237,7 @@ fn joint_map_errors_name_the_joint_and_its_place() {
         &m.skeleton,
     )
     .unwrap();
-    let swapped = "JointMap(joints: [(\"b\", \"base\"), (\"a\", \"shoulder\")])";
+    let swapped = "JointMap(joints: [(\"b\", \"base\"), (\"c\", \"shoulder\")])";
     let b2 = bind(
         &JointMap::parse("m", swapped).unwrap(),
         "m",
@@ -265,4 +265,22 @@ fn resampling_keeps_frames_at_speed_one_and_inbetweens_at_half_speed() {
     let s = std::f64::consts::FRAC_1_SQRT_2 * 2.0;
     assert!(close(w[2], DVec3::new(2.5 + s, 1.0 + s, 0.0)), "{w:?}");
     assert!(matches!(m.resample(0.0, 1.0), Err(ToonError::Param { .. })));
+}
+
+#[test]
+fn a_joint_map_lists_parents_first_so_every_bound_skeleton_shares_one_order() {
+    let b = parse("arm.bvh", ARM, BvhLimits::default()).unwrap();
+    let m = Motion3::from_bvh(&b);
+    let text = "JointMap(joints: [\n  (\"hand\", \"shoulder_end\"),\n  (\"root\", \"base\"),\n])";
+    let e = bind(
+        &JointMap::parse("m.ron", text).unwrap(),
+        "m.ron",
+        text,
+        &m.skeleton,
+    )
+    .unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "m.ron:2:12: `hand` is listed before its parent `root`: list parents first"
+    );
 }

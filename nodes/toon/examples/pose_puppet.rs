@@ -1,0 +1,136 @@
+//! Poses a drawn character's puppet along a BVH clip (ladder step 1, skeleton deformation
+//! only) and writes a strip of frames: `cargo run --release -p inkgraph-toon --example
+//! pose_puppet -- CLIP.bvh JOINT_MAP.ron PUPPET_DIR OUT.png [FRAMES...]`.
+
+use inkgraph_raster::Raster;
+use inkgraph_toon::bvh::{parse, BvhLimits};
+use inkgraph_toon::charcfg::read_skeleton;
+use inkgraph_toon::motion::Motion3;
+use inkgraph_toon::pose2::{retarget_onto, Pose2};
+use inkgraph_toon::puppet::{mesh_layer, rest_skeleton, Puppet, PuppetSpec};
+use inkgraph_toon::render::render;
+use inkgraph_toon::rig::{bind, bone_lengths_3d, project, Camera, JointMap, View};
+
+fn load(path: &std::path::Path, channels: usize) -> Raster {
+    let img = image::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let data: Vec<f32> = match channels {
+        1 => img
+            .to_luma8()
+            .into_raw()
+            .into_iter()
+            .map(|v| v as f32 / 255.0)
+            .collect(),
+        _ => img
+            .to_rgba8()
+            .into_raw()
+            .into_iter()
+            .map(|v| v as f32 / 255.0)
+            .collect(),
+    };
+    Raster::from_data("image", w, h, channels, data).unwrap()
+}
+
+fn main() {
+    let a: Vec<String> = std::env::args().collect();
+    let (clip, map, dir, out) = (&a[1], &a[2], std::path::Path::new(&a[3]), &a[4]);
+    let frames: Vec<usize> = a[5..].iter().map(|s| s.parse().unwrap()).collect();
+    let m = Motion3::from_bvh(
+        &parse(
+            clip,
+            &std::fs::read_to_string(clip).unwrap(),
+            BvhLimits::default(),
+        )
+        .unwrap(),
+    );
+    let mt = std::fs::read_to_string(map).unwrap();
+    let jm = JointMap::parse(map, &mt).unwrap();
+    let rig = bind(&jm, map, &mt, &m.skeleton).unwrap();
+    let spec = PuppetSpec::parse(
+        "puppet.ron",
+        &std::fs::read_to_string(dir.join("puppet.ron")).unwrap(),
+    )
+    .unwrap();
+    let drawn = read_skeleton(
+        "char_cfg.yaml",
+        &std::fs::read_to_string(dir.join(&spec.skeleton)).unwrap(),
+    )
+    .unwrap();
+    let canon: Vec<String> = jm.joints.iter().map(|j| j.0.clone()).collect();
+    let (skel, joints) = rest_skeleton("char_cfg.yaml", &drawn, &canon).unwrap();
+    let texture = load(&dir.join(&spec.texture), 4);
+    let masks: Vec<Raster> = spec
+        .layers
+        .iter()
+        .map(|l| load(&dir.join(&l.mask), 1))
+        .collect();
+    let meshes = spec
+        .layers
+        .iter()
+        .zip(&masks)
+        .map(|(l, mk)| mesh_layer(&l.name, mk, spec.max_area).unwrap())
+        .collect();
+    let p = Puppet::build(
+        &spec,
+        skel.clone(),
+        joints.clone(),
+        meshes,
+        (texture.width, texture.height),
+    )
+    .unwrap();
+    let masks: Vec<Raster> = p
+        .layers
+        .iter()
+        .map(|l| masks[spec.layers.iter().position(|s| s.name == l.name).unwrap()].clone())
+        .collect();
+    let (w, h) = (texture.width, texture.height);
+    let cam = Camera::fit(View::Front, &[&m], w as f64, h as f64, 0.1).unwrap();
+    let m2 = project(&m, &rig, &cam);
+    let l3 = bone_lengths_3d(&m, &rig);
+    let rest = Pose2::from_positions(&skel, &joints);
+    if std::env::var_os("DEBUG").is_some() {
+        for (j, n) in skel.names.iter().enumerate() {
+            eprintln!(
+                "{n:16} parent {:?} drawn {:?} mocap {:?}",
+                skel.parents[j], joints[j], m2.frames[0][j]
+            );
+        }
+    }
+    let mut strip = Raster::filled(w * frames.len(), h, &[1.0, 1.0, 1.0]);
+    for (k, &f) in frames.iter().enumerate() {
+        let mut fp = Pose2::from_positions(&skel, &m2.frames[f]);
+        fp.root = [
+            fp.root[0] - m2.frames[0][0][0] + joints[0][0],
+            joints[0][1] + fp.root[1] - m2.frames[0][0][1],
+        ];
+        let pose = retarget_onto(&rest, &fp, &l3, cam.scale);
+        let r = render(&p, &texture, &masks, &p.skin(&pose.positions(&skel)), w, h).unwrap();
+        for y in 0..h {
+            for x in 0..w {
+                let s = r.rgba.pixel(x, y);
+                let o = strip.pixel_mut(k * w + x, y);
+                for c in 0..3 {
+                    o[c] = s[c] * s[3] + o[c] * (1.0 - s[3]);
+                }
+            }
+        }
+    }
+    let bytes: Vec<u8> = strip
+        .data
+        .iter()
+        .map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8)
+        .collect();
+    image::save_buffer(
+        out,
+        &bytes,
+        strip.width as u32,
+        h as u32,
+        image::ColorType::Rgb8,
+    )
+    .unwrap();
+    println!(
+        "{out}: {} frames, camera scale {:.2} px/unit",
+        frames.len(),
+        cam.scale
+    );
+}

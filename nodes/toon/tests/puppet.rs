@@ -1,0 +1,157 @@
+//! The layered template puppet (ToonSynth §3.1) built from the shipped char1/char2 data:
+//! skinning is exact at rest and under a rigid motion, and the rest render reproduces
+//! the drawing.
+
+use inkgraph_raster::Raster;
+use inkgraph_toon::charcfg::read_skeleton;
+use inkgraph_toon::puppet::{mesh_layer, rest_skeleton, BoneMap, Puppet, PuppetSpec};
+use inkgraph_toon::render::render;
+use inkgraph_toon::rig::JointMap;
+
+fn data(rel: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("data")
+        .join(rel)
+}
+
+fn load(path: &std::path::Path, channels: usize) -> Raster {
+    let img = image::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let data: Vec<f32> = match channels {
+        1 => img
+            .to_luma8()
+            .into_raw()
+            .into_iter()
+            .map(|v| v as f32 / 255.0)
+            .collect(),
+        _ => img
+            .to_rgba8()
+            .into_raw()
+            .into_iter()
+            .map(|v| v as f32 / 255.0)
+            .collect(),
+    };
+    Raster::from_data("test", w, h, channels, data).unwrap()
+}
+
+fn canonical() -> Vec<String> {
+    let text = std::fs::read_to_string(data("joint_maps/cmu.ron")).unwrap();
+    JointMap::parse("cmu.ron", &text)
+        .unwrap()
+        .joints
+        .into_iter()
+        .map(|j| j.0)
+        .collect()
+}
+
+fn puppet(name: &str) -> (Puppet, Raster, Vec<Raster>) {
+    let dir = data(name);
+    let spec = PuppetSpec::parse(
+        "puppet.ron",
+        &std::fs::read_to_string(dir.join("puppet.ron")).unwrap(),
+    )
+    .unwrap();
+    let cfg = std::fs::read_to_string(dir.join(&spec.skeleton)).unwrap();
+    let drawn = read_skeleton("char_cfg.yaml", &cfg).unwrap();
+    let (skel, joints) = rest_skeleton("char_cfg.yaml", &drawn, &canonical()).unwrap();
+    let texture = load(&dir.join(&spec.texture), 4);
+    let masks: Vec<Raster> = spec
+        .layers
+        .iter()
+        .map(|l| load(&dir.join(&l.mask), 1))
+        .collect();
+    let meshes = spec
+        .layers
+        .iter()
+        .zip(&masks)
+        .map(|(l, m)| mesh_layer(&l.name, m, spec.max_area).unwrap())
+        .collect();
+    let p = Puppet::build(&spec, skel, joints, meshes, (texture.width, texture.height)).unwrap();
+    // Masks in the puppet's back-to-front order.
+    let order: Vec<Raster> = p
+        .layers
+        .iter()
+        .map(|l| masks[spec.layers.iter().position(|s| s.name == l.name).unwrap()].clone())
+        .collect();
+    (p, texture, order)
+}
+
+#[test]
+fn skinning_is_the_identity_at_rest_and_exact_under_a_rigid_motion() {
+    for name in ["char1", "char2"] {
+        let (p, _, _) = puppet(name);
+        assert_eq!(p.layers.len(), 6);
+        assert_eq!(p.skeleton.len(), 15);
+        let rest = p.skin(&p.rest_joints);
+        for (l, r) in p.layers.iter().zip(&rest) {
+            assert!(
+                l.rest.len() > 30,
+                "{name} {}: {} vertices",
+                l.name,
+                l.rest.len()
+            );
+            for (a, b) in l.rest.iter().zip(r) {
+                assert!((a[0] - b[0]).abs() < 1e-9 && (a[1] - b[1]).abs() < 1e-9);
+            }
+        }
+        let (c, s) = (0.6f64.cos(), 0.6f64.sin());
+        let rigid = |v: [f64; 2]| [c * v[0] - s * v[1] + 40.0, s * v[0] + c * v[1] - 25.0];
+        let moved: Vec<[f64; 2]> = p.rest_joints.iter().map(|&v| rigid(v)).collect();
+        for (l, r) in p.layers.iter().zip(p.skin(&moved)) {
+            for (a, b) in l.rest.iter().zip(&r) {
+                let q = rigid(*a);
+                assert!(
+                    (q[0] - b[0]).abs() < 1e-9 && (q[1] - b[1]).abs() < 1e-9,
+                    "{name} {}",
+                    l.name
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn a_bone_map_rotates_and_stretches_along_the_bone_only() {
+    let m = BoneMap::new([[0.0, 0.0], [10.0, 0.0]], [[5.0, 5.0], [5.0, 25.0]]);
+    let close =
+        |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).abs() < 1e-12 && (a[1] - b[1]).abs() < 1e-12;
+    assert!(close(m.apply([10.0, 0.0]), [5.0, 25.0]));
+    assert!(close(m.apply([5.0, 0.0]), [5.0, 15.0]));
+    // One unit off the bone stays one unit off it (no stretch across the bone).
+    assert!(close(m.apply([0.0, 1.0]), [4.0, 5.0]));
+}
+
+#[test]
+fn the_rest_render_reproduces_the_drawing() {
+    let (p, texture, masks) = puppet("char1");
+    let posed = p.skin(&p.rest_joints);
+    let r = render(&p, &texture, &masks, &posed, texture.width, texture.height).unwrap();
+    // Inside every layer (away from outlines, where bilinear coverage blends) the colour is
+    // the drawing's.
+    let (mut n, mut err) = (0usize, 0.0f64);
+    for y in 0..texture.height {
+        for x in 0..texture.width {
+            let i = y * texture.width + x;
+            if r.rgba.data[i * 4 + 3] > 0.999 && texture.data[i * 4 + 3] > 0.999 {
+                for c in 0..3 {
+                    err += (r.rgba.data[i * 4 + c] - texture.data[i * 4 + c]).abs() as f64;
+                }
+                n += 1;
+            }
+        }
+    }
+    assert!(n > 50_000, "{n} covered pixels");
+    let mean = err / (3 * n) as f64;
+    assert!(mean < 2e-3, "mean abs error {mean}");
+    // Labels: the head's layer (front-most) is where its mask is.
+    let head = p.layers.iter().position(|l| l.name == "head").unwrap();
+    let inside = masks[head]
+        .data
+        .iter()
+        .zip(&r.labels)
+        .filter(|(m, _)| **m > 0.5);
+    let (total, hit) = inside.fold((0, 0), |(t, h), (_, &l)| {
+        (t + 1, h + (l as usize == head + 1) as usize)
+    });
+    assert!(hit as f64 > 0.97 * total as f64, "{hit} of {total}");
+}
