@@ -5,10 +5,11 @@
 use inkgraph_raster::Raster;
 use inkgraph_toon::bvh::{parse, BvhLimits};
 use inkgraph_toon::charcfg::read_skeleton;
+use inkgraph_toon::exemplar::{draw_frame, stylize, Style};
 use inkgraph_toon::motion::Motion3;
 use inkgraph_toon::pose2::{retarget_onto, Pose2};
 use inkgraph_toon::puppet::{mesh_layer, rest_skeleton, Puppet, PuppetSpec};
-use inkgraph_toon::render::render;
+use inkgraph_toon::rig::Motion2;
 use inkgraph_toon::rig::{bind, bone_lengths_3d, project, Camera, JointMap, View};
 
 fn load(path: &std::path::Path, channels: usize) -> Raster {
@@ -32,6 +33,11 @@ fn load(path: &std::path::Path, channels: usize) -> Raster {
 }
 
 fn main() {
+    run(false);
+}
+
+/// Poses (or, with `styled`, generates exemplar frames of) the puppet; see the module docs.
+pub fn run(styled: bool) {
     let a: Vec<String> = std::env::args().collect();
     let (clip, map, dir, out) = (&a[1], &a[2], std::path::Path::new(&a[3]), &a[4]);
     let frames: Vec<usize> = a[5..].iter().map(|s| s.parse().unwrap()).collect();
@@ -96,21 +102,55 @@ fn main() {
             );
         }
     }
-    let mut strip = Raster::filled(w * frames.len(), h, &[1.0, 1.0, 1.0]);
+    let src: Vec<Vec<[f64; 2]>> = (0..m2.frames.len())
+        .map(|f| {
+            let mut fp = Pose2::from_positions(&skel, &m2.frames[f]);
+            fp.root = [
+                fp.root[0] - m2.frames[0][0][0] + joints[0][0],
+                joints[0][1] + fp.root[1] - m2.frames[0][0][1],
+            ];
+            retarget_onto(&rest, &fp, &l3, cam.scale).positions(&skel)
+        })
+        .collect();
+    let so = Motion2 {
+        skeleton: skel.clone(),
+        fps: m2.fps,
+        frames: src,
+    };
+    let style = if styled {
+        Style::default()
+    } else {
+        Style {
+            exaggerate: vec![],
+            stretch: vec![],
+            squash: 0.0,
+            squash_frames: 0,
+            lag: vec![],
+            wobble: 0.0,
+            boil: 0.0,
+            seed: 0,
+        }
+    };
+    let sp = stylize(&so, &style).unwrap();
+    let rows = if styled { 2 } else { 1 };
+    let mut strip = Raster::filled(w * frames.len(), h * rows, &[1.0, 1.0, 1.0]);
     for (k, &f) in frames.iter().enumerate() {
-        let mut fp = Pose2::from_positions(&skel, &m2.frames[f]);
-        fp.root = [
-            fp.root[0] - m2.frames[0][0][0] + joints[0][0],
-            joints[0][1] + fp.root[1] - m2.frames[0][0][1],
-        ];
-        let pose = retarget_onto(&rest, &fp, &l3, cam.scale);
-        let r = render(&p, &texture, &masks, &p.skin(&pose.positions(&skel)), w, h).unwrap();
+        let r = draw_frame(&p, &texture, &masks, &sp[f], f, &style)
+            .unwrap()
+            .rendered;
         for y in 0..h {
             for x in 0..w {
                 let s = r.rgba.pixel(x, y);
                 let o = strip.pixel_mut(k * w + x, y);
                 for c in 0..3 {
                     o[c] = s[c] * s[3] + o[c] * (1.0 - s[3]);
+                }
+                if styled {
+                    let l = r.labels[y * w + x] as f32;
+                    let o = strip.pixel_mut(k * w + x, h + y);
+                    if l > 0.0 {
+                        o.copy_from_slice(&[(l * 0.37) % 1.0, (l * 0.61) % 1.0, (l * 0.83) % 1.0]);
+                    }
                 }
             }
         }
@@ -124,7 +164,7 @@ fn main() {
         out,
         &bytes,
         strip.width as u32,
-        h as u32,
+        strip.height as u32,
         image::ColorType::Rgb8,
     )
     .unwrap();

@@ -7,6 +7,7 @@
 //! | module | what | source |
 //! |---|---|---|
 //! | [`bvh`] | BVH parser with `line:col` errors | Biovision hierarchy format |
+//! | [`exemplar`] | the artist model with ground truth: stylized poses, wobble, boiling texture | ToonSynth §3 inputs |
 //! | [`motion`] | 3D skeleton, forward kinematics, resampling (slerp) | ToonSynth §3, §4 (slow motion) |
 //! | [`rig`] | joint maps, topology checks, orthographic cameras, 2D motions | ToonSynth §3.2 |
 //! | [`pose2`] | root, bone lengths and rotations; `P_p = S_p ⊖ S_o` | ToonSynth §3.1, Fig. 7 |
@@ -18,6 +19,7 @@
 pub mod bvh;
 pub mod charcfg;
 mod error;
+pub mod exemplar;
 pub mod motion;
 pub mod pose2;
 pub mod puppet;

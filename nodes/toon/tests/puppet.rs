@@ -155,3 +155,57 @@ fn the_rest_render_reproduces_the_drawing() {
     });
     assert!(hit as f64 > 0.97 * total as f64, "{hit} of {total}");
 }
+
+#[test]
+fn exemplar_frames_boil_unless_the_style_is_static() {
+    use inkgraph_toon::exemplar::{draw_frame, Style};
+    use inkgraph_toon::pose2::Pose2;
+    let (p, texture, masks) = puppet("char2");
+    let rest = Pose2::from_positions(&p.skeleton, &p.rest_joints);
+    let boiling = Style {
+        wobble: 0.0,
+        ..Style::default()
+    };
+    let a = draw_frame(&p, &texture, &masks, &rest, 0, &boiling).unwrap();
+    let b = draw_frame(&p, &texture, &masks, &rest, 1, &boiling).unwrap();
+    let again = draw_frame(&p, &texture, &masks, &rest, 1, &boiling).unwrap();
+    assert_eq!(b, again, "deterministic");
+    let diff = |x: &inkgraph_toon::exemplar::ExemplarFrame,
+                y: &inkgraph_toon::exemplar::ExemplarFrame| {
+        x.rendered
+            .rgba
+            .data
+            .iter()
+            .zip(&y.rendered.rgba.data)
+            .map(|(u, v)| (u - v).abs() as f64)
+            .sum::<f64>()
+            / x.rendered.labels.iter().filter(|&&l| l > 0).count() as f64
+    };
+    assert!(diff(&a, &b) > 0.02, "boil {}", diff(&a, &b));
+    let calm = Style {
+        wobble: 0.0,
+        boil: 0.0,
+        ..Style::default()
+    };
+    let c0 = draw_frame(&p, &texture, &masks, &rest, 0, &calm).unwrap();
+    let c1 = draw_frame(&p, &texture, &masks, &rest, 1, &calm).unwrap();
+    assert_eq!(c0, c1);
+    // The wobble moves outlines by at most its amplitude (plus a pixel of coverage).
+    let wob = Style {
+        boil: 0.0,
+        ..Style::default()
+    };
+    let w = draw_frame(&p, &texture, &masks, &rest, 0, &wob).unwrap();
+    let changed = w
+        .rendered
+        .labels
+        .iter()
+        .zip(&c0.rendered.labels)
+        .filter(|(x, y)| x != y)
+        .count();
+    let inside = c0.rendered.labels.iter().filter(|&&l| l > 0).count();
+    assert!(
+        changed > 0 && (changed as f64) < 0.08 * inside as f64,
+        "{changed} of {inside}"
+    );
+}
