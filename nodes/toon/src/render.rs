@@ -3,7 +3,7 @@
 //! segmentation labels G_seg needs (ToonSynth §3.2: "one colour per layer").
 
 use inkgraph_raster::Raster;
-use inkgraph_register::warp::{warp_by_mesh, Outside, TriMesh, WarpOptions};
+use inkgraph_register::warp::{warp_by_mesh, Outside, TriMesh, WarpOptions, Warped};
 
 use crate::puppet::Puppet;
 use crate::ToonError;
@@ -21,6 +21,30 @@ fn register_err(layer: &str, e: inkgraph_register::RegisterError) -> ToonError {
         param: format!("layers.{layer}"),
         detail: e.to_string(),
     }
+}
+
+/// Layer `k` of `puppet` alone, its vertices at `pos`: colour and coverage.
+pub fn warp_layer(
+    puppet: &Puppet,
+    k: usize,
+    texture: &Raster,
+    mask: &Raster,
+    pos: &[[f64; 2]],
+    width: usize,
+    height: usize,
+) -> Result<Warped, ToonError> {
+    let layer = &puppet.layers[k];
+    let opts = WarpOptions {
+        alpha: (texture.channels == 4).then_some(3),
+        outside: Outside::Transparent,
+        ..Default::default()
+    };
+    let mesh = TriMesh {
+        positions: layer.rest.clone(),
+        triangles: layer.triangles.clone(),
+    };
+    warp_by_mesh(texture, Some(mask), &mesh, pos, width, height, &opts)
+        .map_err(|e| register_err(&layer.name, e))
 }
 
 /// Renders `puppet` with its layers' vertices at `posed` (as [`Puppet::skin`] gives),

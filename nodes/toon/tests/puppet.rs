@@ -2,79 +2,11 @@
 //! skinning is exact at rest and under a rigid motion, and the rest render reproduces
 //! the drawing.
 
-use inkgraph_raster::Raster;
-use inkgraph_toon::charcfg::read_skeleton;
-use inkgraph_toon::puppet::{mesh_layer, rest_skeleton, BoneMap, Puppet, PuppetSpec};
+mod common;
+
+use common::puppet;
+use inkgraph_toon::puppet::BoneMap;
 use inkgraph_toon::render::render;
-use inkgraph_toon::rig::JointMap;
-
-fn data(rel: &str) -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("data")
-        .join(rel)
-}
-
-fn load(path: &std::path::Path, channels: usize) -> Raster {
-    let img = image::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let (w, h) = (img.width() as usize, img.height() as usize);
-    let data: Vec<f32> = match channels {
-        1 => img
-            .to_luma8()
-            .into_raw()
-            .into_iter()
-            .map(|v| v as f32 / 255.0)
-            .collect(),
-        _ => img
-            .to_rgba8()
-            .into_raw()
-            .into_iter()
-            .map(|v| v as f32 / 255.0)
-            .collect(),
-    };
-    Raster::from_data("test", w, h, channels, data).unwrap()
-}
-
-fn canonical() -> Vec<String> {
-    let text = std::fs::read_to_string(data("joint_maps/cmu.ron")).unwrap();
-    JointMap::parse("cmu.ron", &text)
-        .unwrap()
-        .joints
-        .into_iter()
-        .map(|j| j.0)
-        .collect()
-}
-
-fn puppet(name: &str) -> (Puppet, Raster, Vec<Raster>) {
-    let dir = data(name);
-    let spec = PuppetSpec::parse(
-        "puppet.ron",
-        &std::fs::read_to_string(dir.join("puppet.ron")).unwrap(),
-    )
-    .unwrap();
-    let cfg = std::fs::read_to_string(dir.join(&spec.skeleton)).unwrap();
-    let drawn = read_skeleton("char_cfg.yaml", &cfg).unwrap();
-    let (skel, joints) = rest_skeleton("char_cfg.yaml", &drawn, &canonical()).unwrap();
-    let texture = load(&dir.join(&spec.texture), 4);
-    let masks: Vec<Raster> = spec
-        .layers
-        .iter()
-        .map(|l| load(&dir.join(&l.mask), 1))
-        .collect();
-    let meshes = spec
-        .layers
-        .iter()
-        .zip(&masks)
-        .map(|(l, m)| mesh_layer(&l.name, m, spec.max_area).unwrap())
-        .collect();
-    let p = Puppet::build(&spec, skel, joints, meshes, (texture.width, texture.height)).unwrap();
-    // Masks in the puppet's back-to-front order.
-    let order: Vec<Raster> = p
-        .layers
-        .iter()
-        .map(|l| masks[spec.layers.iter().position(|s| s.name == l.name).unwrap()].clone())
-        .collect();
-    (p, texture, order)
-}
 
 #[test]
 fn skinning_is_the_identity_at_rest_and_exact_under_a_rigid_motion() {
