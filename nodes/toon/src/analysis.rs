@@ -76,7 +76,7 @@ pub fn analyse_frame(
                 detail: format!("layer `{name}` is missing from the segmentation"),
             });
         }
-        let wl = warp_layer(puppet, k, texture, &masks[k], pos, w, h)?;
+        let wl = warp_layer(puppet, k, texture, Some(&masks[k]), pos, w, h)?;
         let mut mask = wl.coverage.clone();
         mask.data
             .iter_mut()

@@ -15,6 +15,7 @@
 //! | [`charcfg`] | drawn rest skeletons (`char_cfg.yaml`) | AnimatedDrawings data |
 //! | [`puppet`] | layered template puppet, 2D linear blend skinning | ToonSynth §3.1, Fig. 4; §4 ladder step 1 |
 //! | [`render`] | posed puppet pictures and G_seg labels | ToonSynth §3.2 |
+//! | [`synthesis`] | blending the tuples (N-way ARAP P_d, linear P_p, rectified P_t), the ladder | ToonSynth §3.2, §4 |
 //! | [`search`] | Kovar et al. 2002 distance, search and vote | ToonSynth §3.2, Fig. 5 |
 
 pub mod analysis;
@@ -28,5 +29,6 @@ pub mod puppet;
 pub mod render;
 pub mod rig;
 pub mod search;
+pub mod synthesis;
 
 pub use error::ToonError;

@@ -207,36 +207,66 @@ impl Puppet {
 
     /// Each layer's vertices when the skeleton stands at `joints` (same topology).
     pub fn skin(&self, joints: &[[f64; 2]]) -> Vec<Vec<[f64; 2]>> {
+        let rest: Vec<&[[f64; 2]]> = self.layers.iter().map(|l| l.rest.as_slice()).collect();
+        self.skin_shapes(&rest, joints)
+    }
+
+    /// [`Puppet::skin`] of deformed layer shapes (rest-space vertex positions, one slice
+    /// per layer, e.g. a blended P̂_d), with the rest skinning weights.
+    pub fn skin_shapes(&self, shapes: &[&[[f64; 2]]], joints: &[[f64; 2]]) -> Vec<Vec<[f64; 2]>> {
         self.layers
             .iter()
-            .map(|l| {
-                let xf: Vec<BoneMap> = l
-                    .bones
-                    .iter()
-                    .map(|&c| {
-                        let p = self.skeleton.parents[c].expect("bones end at non-root joints");
-                        BoneMap::new(
-                            [self.rest_joints[p], self.rest_joints[c]],
-                            [joints[p], joints[c]],
-                        )
-                    })
-                    .collect();
-                l.rest
+            .zip(shapes)
+            .map(|(l, shape)| {
+                let xf = self.bone_maps(l, joints);
+                shape
                     .iter()
                     .zip(&l.weights)
-                    .map(|(&v, w)| {
-                        let mut o = [0.0; 2];
-                        for (t, &wk) in xf.iter().zip(w) {
-                            let q = t.apply(v);
-                            o[0] += wk * q[0];
-                            o[1] += wk * q[1];
-                        }
-                        o
-                    })
+                    .map(|(&v, w)| blend_maps(&xf, w, |t| t.apply(v)))
                     .collect()
             })
             .collect()
     }
+
+    /// The inverse of skinning, approximately: frame-space layer vertices `posed` (the
+    /// skeleton at `joints`) carried back to rest space by the weighted inverse bone maps.
+    /// Exact wherever a vertex follows one bone, or all its bones move alike.
+    pub fn unskin(&self, posed: &[Vec<[f64; 2]>], joints: &[[f64; 2]]) -> Vec<Vec<[f64; 2]>> {
+        self.layers
+            .iter()
+            .zip(posed)
+            .map(|(l, pos)| {
+                let xf = self.bone_maps(l, joints);
+                pos.iter()
+                    .zip(&l.weights)
+                    .map(|(&v, w)| blend_maps(&xf, w, |t| t.invert(v)))
+                    .collect()
+            })
+            .collect()
+    }
+
+    fn bone_maps(&self, l: &PuppetLayer, joints: &[[f64; 2]]) -> Vec<BoneMap> {
+        l.bones
+            .iter()
+            .map(|&c| {
+                let p = self.skeleton.parents[c].expect("bones end at non-root joints");
+                BoneMap::new(
+                    [self.rest_joints[p], self.rest_joints[c]],
+                    [joints[p], joints[c]],
+                )
+            })
+            .collect()
+    }
+}
+
+fn blend_maps(xf: &[BoneMap], w: &[f64], f: impl Fn(&BoneMap) -> [f64; 2]) -> [f64; 2] {
+    let mut o = [0.0; 2];
+    for (t, &wk) in xf.iter().zip(w) {
+        let q = f(t);
+        o[0] += wk * q[0];
+        o[1] += wk * q[1];
+    }
+    o
 }
 
 /// A bone's map from its rest segment to its posed one: `a₁ + R(θ₁) S R(−θ₀)(v − a₀)` with
@@ -275,6 +305,23 @@ impl BoneMap {
         [
             self.a1[0] + self.c1.0 * u - self.c1.1 * w,
             self.a1[1] + self.c1.1 * u + self.c1.0 * w,
+        ]
+    }
+    /// The rest point that [`BoneMap::apply`] sends to `v`.
+    pub fn invert(&self, v: [f64; 2]) -> [f64; 2] {
+        let (x, y) = (v[0] - self.a1[0], v[1] - self.a1[1]);
+        let (u, w) = (
+            self.c1.0 * x + self.c1.1 * y,
+            -self.c1.1 * x + self.c1.0 * y,
+        );
+        let u = if self.stretch > 1e-12 {
+            u / self.stretch
+        } else {
+            u
+        };
+        [
+            self.a0[0] + self.c0.0 * u - self.c0.1 * w,
+            self.a0[1] + self.c0.1 * u + self.c0.0 * w,
         ]
     }
 }

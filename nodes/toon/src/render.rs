@@ -23,12 +23,14 @@ fn register_err(layer: &str, e: inkgraph_register::RegisterError) -> ToonError {
     }
 }
 
-/// Layer `k` of `puppet` alone, its vertices at `pos`: colour and coverage.
+/// Layer `k` of `puppet` alone, its vertices at `pos`: colour and coverage. `mask`
+/// restricts the texture to the layer (an RGBA texture without one carries its coverage
+/// in alpha).
 pub fn warp_layer(
     puppet: &Puppet,
     k: usize,
     texture: &Raster,
-    mask: &Raster,
+    mask: Option<&Raster>,
     pos: &[[f64; 2]],
     width: usize,
     height: usize,
@@ -43,7 +45,7 @@ pub fn warp_layer(
         positions: layer.rest.clone(),
         triangles: layer.triangles.clone(),
     };
-    warp_by_mesh(texture, Some(mask), &mesh, pos, width, height, &opts)
+    warp_by_mesh(texture, mask, &mesh, pos, width, height, &opts)
         .map_err(|e| register_err(&layer.name, e))
 }
 
@@ -58,31 +60,34 @@ pub fn render(
     width: usize,
     height: usize,
 ) -> Result<Rendered, ToonError> {
-    if masks.len() != puppet.layers.len() || posed.len() != puppet.layers.len() {
+    let sources: Vec<(&Raster, Option<&Raster>)> =
+        masks.iter().map(|m| (texture, Some(m))).collect();
+    render_sources(puppet, &sources, posed, width, height)
+}
+
+/// [`render`] with each layer's own colour source: a texture and an optional mask.
+pub fn render_sources(
+    puppet: &Puppet,
+    sources: &[(&Raster, Option<&Raster>)],
+    posed: &[Vec<[f64; 2]>],
+    width: usize,
+    height: usize,
+) -> Result<Rendered, ToonError> {
+    if sources.len() != puppet.layers.len() || posed.len() != puppet.layers.len() {
         return Err(ToonError::Param {
             param: "layers".into(),
             detail: format!(
-                "{} layers, {} masks, {} posed meshes",
+                "{} layers, {} colour sources, {} posed meshes",
                 puppet.layers.len(),
-                masks.len(),
+                sources.len(),
                 posed.len()
             ),
         });
     }
     let n = width * height;
     let (mut pre, mut alpha, mut labels) = (vec![0.0f32; n * 3], vec![0.0f32; n], vec![0u8; n]);
-    let opts = WarpOptions {
-        alpha: (texture.channels == 4).then_some(3),
-        outside: Outside::Transparent,
-        ..Default::default()
-    };
-    for (k, (layer, pos)) in puppet.layers.iter().zip(posed).enumerate() {
-        let mesh = TriMesh {
-            positions: layer.rest.clone(),
-            triangles: layer.triangles.clone(),
-        };
-        let w = warp_by_mesh(texture, Some(&masks[k]), &mesh, pos, width, height, &opts)
-            .map_err(|e| register_err(&layer.name, e))?;
+    for (k, pos) in posed.iter().enumerate() {
+        let w = warp_layer(puppet, k, sources[k].0, sources[k].1, pos, width, height)?;
         for i in 0..n {
             let c = w.coverage.data[i];
             if c <= 0.0 {
