@@ -309,8 +309,8 @@ impl<'a> Synthesizer<'a> {
             let (mut acc, mut cov) = ([0.0f64; 3], 0.0f64);
             for (t, &wi) in self.tuples.iter().zip(w).filter(|(_, &wi)| wi > 0.0) {
                 let c = t.textures[k].data[i * 4 + 3] as f64 * wi;
-                for ch in 0..3 {
-                    acc[ch] += c * t.textures[k].data[i * 4 + ch] as f64;
+                for (a, &v) in acc.iter_mut().zip(&t.textures[k].data[i * 4..i * 4 + 3]) {
+                    *a += c * v as f64;
                 }
                 cov += c;
             }
