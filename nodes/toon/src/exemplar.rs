@@ -7,7 +7,9 @@
 //! - bone-length stretch;
 //! - squash and stretch at landings (the root's downward motion stopping);
 //! - lag of secondary bones (a delay of a few frames);
-//! - a smooth per-layer elastic wobble of the drawn shapes (what the residual P_r holds);
+//! - a pose-dependent bend of each layer's shape: the layer bows sideways in proportion to
+//!   how far its first bone turns from the rest pose (what P_d and P_r capture);
+//! - a smooth per-layer elastic wobble of the drawn shapes, fresh every few frames;
 //! - a hand-coloured texture that boils: per frame, fresh value-noise brush marks modulate
 //!   the colours inside the character, and the texture is read through a per-frame
 //!   sub-pixel jitter.
@@ -35,6 +37,8 @@ pub struct Style {
     pub squash_frames: usize,
     /// Secondary bones and their lag in frames.
     pub lag: Vec<(String, usize)>,
+    /// Bend of a layer per radian its first bone turns from rest, px at the bone's middle.
+    pub bend: f64,
     /// Amplitude of the elastic wobble of the layer shapes, px.
     pub wobble: f64,
     /// Strength of the boiling brush marks (0 = a static texture).
@@ -56,6 +60,7 @@ impl Default for Style {
             squash: 0.12,
             squash_frames: 6,
             lag: vec![("left_hand".into(), 2), ("right_hand".into(), 2)],
+            bend: 14.0,
             wobble: 1.5,
             boil: 0.12,
             seed: 1,
@@ -189,6 +194,33 @@ pub struct ExemplarFrame {
     pub pose: Pose2,
 }
 
+/// The layers' rest shapes bowed by `bend` px per radian of their first bone's turn from
+/// the rest pose, `sin(π t)` along the bone, perpendicular to it.
+pub fn bend_shapes(puppet: &crate::puppet::Puppet, pose: &Pose2, bend: f64) -> Vec<Vec<[f64; 2]>> {
+    let rest = Pose2::from_positions(&puppet.skeleton, &puppet.rest_joints);
+    puppet
+        .layers
+        .iter()
+        .map(|l| {
+            let c = l.bones[0];
+            let p = puppet.skeleton.parents[c].expect("bones end at non-root joints");
+            let (a, b) = (puppet.rest_joints[p], puppet.rest_joints[c]);
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let len2 = (dx * dx + dy * dy).max(1e-12);
+            let n = [-dy / len2.sqrt(), dx / len2.sqrt()];
+            let turn = bend * wrap(pose.angle[c] - rest.angle[c]);
+            l.rest
+                .iter()
+                .map(|v| {
+                    let t = (((v[0] - a[0]) * dx + (v[1] - a[1]) * dy) / len2).clamp(0.0, 1.0);
+                    let s = turn * (std::f64::consts::PI * t).sin();
+                    [v[0] + s * n[0], v[1] + s * n[1]]
+                })
+                .collect()
+        })
+        .collect()
+}
+
 /// Draws frame `f` of the exemplar: the puppet skinned to `pose` with the layers' wobble,
 /// coloured by `texture` with that frame's boiling marks.
 pub fn draw_frame(
@@ -200,7 +232,9 @@ pub fn draw_frame(
     style: &Style,
 ) -> Result<ExemplarFrame, ToonError> {
     let joints = pose.positions(&puppet.skeleton);
-    let mut posed = puppet.skin(&joints);
+    let bent = bend_shapes(puppet, pose, style.bend);
+    let refs: Vec<&[[f64; 2]]> = bent.iter().map(|s| s.as_slice()).collect();
+    let mut posed = puppet.skin_shapes(&refs, &joints);
     for (k, layer) in posed.iter_mut().enumerate() {
         for (v, rest) in layer.iter_mut().zip(&puppet.layers[k].rest) {
             let d = wobble(*rest, k, f, style.wobble, style.seed);

@@ -10,6 +10,7 @@
 //! | [`bvh`] | BVH parser with `line:col` errors | Biovision hierarchy format |
 //! | [`exemplar`] | the artist model with ground truth: stylized poses, wobble, boiling texture | ToonSynth §3 inputs |
 //! | [`motion`] | 3D skeleton, forward kinematics, resampling (slerp) | ToonSynth §3, §4 (slow motion) |
+//! | [`residual`] | P_r: per-layer dense registration of the template onto the rectified frame | ToonSynth §3.1; Glocker et al. 2008 |
 //! | [`rig`] | joint maps, topology checks, orthographic cameras, 2D motions | ToonSynth §3.2 |
 //! | [`pose2`] | root, bone lengths and rotations; `P_p = S_p ⊖ S_o` | ToonSynth §3.1, Fig. 7 |
 //! | [`charcfg`] | drawn rest skeletons (`char_cfg.yaml`) | AnimatedDrawings data |
@@ -27,6 +28,7 @@ pub mod motion;
 pub mod pose2;
 pub mod puppet;
 pub mod render;
+pub mod residual;
 pub mod rig;
 pub mod search;
 pub mod synthesis;

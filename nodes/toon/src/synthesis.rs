@@ -27,24 +27,31 @@ pub struct Tuple {
     pub delta: PoseDelta,
     /// P_d: per layer, the registered shape in rest space.
     pub shapes: Vec<Vec<[f64; 2]>>,
+    /// P_r: per layer and rest vertex, the residual displacement the dense registration
+    /// of the template onto the rectified frame finds (rest space).
+    pub residual: Vec<Vec<[f64; 2]>>,
     /// P_t: per layer, the frame's colours rectified to the template (RGBA, alpha = how
     /// much of the layer the frame shows there).
     pub textures: Vec<Raster>,
 }
 
-fn reg_err(what: &str, e: inkgraph_register::RegisterError) -> ToonError {
+pub(crate) fn reg_err(what: &str, e: inkgraph_register::RegisterError) -> ToonError {
     ToonError::Param {
         param: what.into(),
         detail: e.to_string(),
     }
 }
 
-/// The tuple of an analysed exemplar frame (`frame` RGBA, `labels` its segmentation).
+/// The tuple of an analysed exemplar frame (`frame` RGBA, `labels` its segmentation);
+/// `template` and `template_masks` are the puppet's colours and layer masks (back to
+/// front), which the residual is registered from.
 pub fn tuple(
     puppet: &Puppet,
     frame: &Raster,
     labels: &[u8],
     a: &FrameAnalysis,
+    template: &Raster,
+    template_masks: &[Raster],
 ) -> Result<Tuple, ToonError> {
     let (w, h) = (puppet.width, puppet.height);
     let registered: Vec<Vec<[f64; 2]>> = a
@@ -77,21 +84,22 @@ pub fn tuple(
         ..Default::default()
     };
     let mut textures = Vec::with_capacity(puppet.layers.len());
-    for (k, layer) in puppet.layers.iter().enumerate() {
-        let seg = Raster::from_data(
+    let mut hidden = Vec::with_capacity(puppet.layers.len());
+    let plane = |f: &dyn Fn(u8) -> bool| {
+        Raster::from_data(
             "labels",
             w,
             h,
             1,
-            labels
-                .iter()
-                .map(|&l| f32::from(l as usize == k + 1))
-                .collect(),
+            labels.iter().map(|&l| f32::from(f(l))).collect(),
         )
         .map_err(|e| ToonError::Param {
             param: "labels".into(),
             detail: e.to_string(),
-        })?;
+        })
+    };
+    for (k, layer) in puppet.layers.iter().enumerate() {
+        let seg = plane(&|l| l as usize == k + 1)?;
         let mesh = TriMesh {
             positions: registered[k].clone(),
             triangles: layer.triangles.clone(),
@@ -105,10 +113,28 @@ pub fn tuple(
             t.data[i * 4 + 3] = r.coverage.data[i];
         }
         textures.push(t);
+        // Where layers in front hide this one, carried to rest space the same way.
+        let front = plane(&|l| l as usize > k + 1)?;
+        let plain = WarpOptions {
+            outside: Outside::Transparent,
+            ..Default::default()
+        };
+        let hid = warp_by_mesh(&front, None, &mesh, &layer.rest, w, h, &plain)
+            .map_err(|e| reg_err(&format!("layers.{}", layer.name), e))?;
+        hidden.push(hid.image);
     }
+    let residual = puppet
+        .layers
+        .iter()
+        .enumerate()
+        .map(|(k, l)| {
+            crate::residual::residual(l, &textures[k], &hidden[k], template, &template_masks[k])
+        })
+        .collect::<Result<_, _>>()?;
     Ok(Tuple {
         delta: a.delta.clone(),
         shapes,
+        residual,
         textures,
     })
 }
@@ -200,6 +226,8 @@ pub enum Ladder {
     Skeleton,
     /// + the blended ARAP shapes P̂_d.
     Arap,
+    /// + the blended residual P̂_r.
+    Residual,
     /// + the blended rectified textures P̂_t.
     Texture,
 }
@@ -273,7 +301,7 @@ impl<'a> Synthesizer<'a> {
         let ds: Vec<&PoseDelta> = self.tuples.iter().map(|t| &t.delta).collect();
         let delta = PoseDelta::blend(&ds, &w)?;
         let joints = target.plus(&delta).positions(&self.puppet.skeleton);
-        let shapes: Vec<Vec<[f64; 2]>> = if ladder >= Ladder::Arap {
+        let mut shapes: Vec<Vec<[f64; 2]>> = if ladder >= Ladder::Arap {
             self.nway
                 .iter()
                 .map(|nw| nw.interpolate(&w))
@@ -282,6 +310,17 @@ impl<'a> Synthesizer<'a> {
         } else {
             self.puppet.layers.iter().map(|l| l.rest.clone()).collect()
         };
+        if ladder >= Ladder::Residual {
+            for (k, shape) in shapes.iter_mut().enumerate() {
+                for (t, &wi) in self.tuples.iter().zip(&w).filter(|(_, &wi)| wi > 0.0) {
+                    let s: f64 = w.iter().sum();
+                    for (v, r) in shape.iter_mut().zip(&t.residual[k]) {
+                        v[0] += wi / s * r[0];
+                        v[1] += wi / s * r[1];
+                    }
+                }
+            }
+        }
         let refs: Vec<&[[f64; 2]]> = shapes.iter().map(|s| s.as_slice()).collect();
         let posed = self.puppet.skin_shapes(&refs, &joints);
         let (w_px, h_px) = (self.puppet.width, self.puppet.height);

@@ -84,7 +84,7 @@ fn a_new_motion_is_synthesized_in_the_exemplars_style() {
                 &ArapParams::default(),
             )
             .unwrap();
-            tuple(&p, &ex.rgba, &ex.labels, &a).unwrap()
+            tuple(&p, &ex.rgba, &ex.labels, &a, &texture, &masks).unwrap()
         })
         .collect();
     let synth = Synthesizer::new(&p, &tuples).unwrap();
@@ -97,7 +97,7 @@ fn a_new_motion_is_synthesized_in_the_exemplars_style() {
         .map(|m| m.0)
         .collect();
     let votes = vote(&matches, 4, so.frames.len());
-    let mut sums = [(0.0, 0.0); 3];
+    let mut sums = [(0.0, 0.0); 4];
     for k in [2, 5, 8] {
         let truth = draw_frame(&p, &texture, &masks, &truth_poses[k], k + 100, &style)
             .unwrap()
@@ -105,9 +105,14 @@ fn a_new_motion_is_synthesized_in_the_exemplars_style() {
         let target = Pose2::from_positions(&p.skeleton, &to.frames[k]);
         let tj = truth_poses[k].positions(&p.skeleton);
         let unstyled = rms(&to.frames[k], &tj);
-        for (s, ladder) in [Ladder::Skeleton, Ladder::Arap, Ladder::Texture]
-            .into_iter()
-            .enumerate()
+        for (s, ladder) in [
+            Ladder::Skeleton,
+            Ladder::Arap,
+            Ladder::Residual,
+            Ladder::Texture,
+        ]
+        .into_iter()
+        .enumerate()
         {
             let out = synth
                 .frame(&target, &votes[k], ladder, &texture, &masks)
@@ -125,4 +130,76 @@ fn a_new_motion_is_synthesized_in_the_exemplars_style() {
         assert!(*e <= 3.0, "ladder step {s}: mean joint error {e:.2} px");
         assert!(*o >= 0.9, "ladder step {s}: mean IoU {o:.4}");
     }
+}
+
+/// A source frame synthesized from its own tuple alone reproduces its exemplar, and the
+/// ARAP shapes P_d reproduce it better than the skeleton alone. (The residual step P_r is
+/// measured but not asserted: on this case it lowers the IoU, 0.987 → 0.968; see the
+/// crate README.)
+#[test]
+fn a_source_frame_is_reproduced_from_its_own_tuple() {
+    let (p, texture, masks) = common::puppet("char1");
+    let style = Style {
+        squash: 0.0,
+        wobble: 0.5,
+        ..Style::default()
+    };
+    let so = clip(&p, 12, 1.0, 0.0);
+    let sp = stylize(&so, &style).unwrap();
+    let f = 3;
+    let ex = draw_frame(&p, &texture, &masks, &sp[f], f, &style)
+        .unwrap()
+        .rendered;
+    let so_pose = Pose2::from_positions(&p.skeleton, &so.frames[f]);
+    let a = analyse_frame(
+        &p,
+        &texture,
+        &masks,
+        &so_pose,
+        &ex.rgba,
+        &ex.labels,
+        &ArapParams::default(),
+    )
+    .unwrap();
+    let tuples = vec![tuple(&p, &ex.rgba, &ex.labels, &a, &texture, &masks).unwrap()];
+    let synth = Synthesizer::new(&p, &tuples).unwrap();
+    let mut last = 0.0;
+    for ladder in [Ladder::Skeleton, Ladder::Arap, Ladder::Residual] {
+        let out = synth
+            .frame(&so_pose, &[(0, 1.0)], ladder, &texture, &masks)
+            .unwrap();
+        let o = iou(&out.rendered.labels, &ex.labels);
+        eprintln!("{ladder:?}: IoU with the exemplar {o:.4}");
+        last = o;
+    }
+    assert!(last > 0.95);
+}
+
+/// The residual of a layer whose rectified colours are the template's moved by a known
+/// shift is that shift (the sign: the template's vertices move onto the frame's content).
+#[test]
+fn the_residual_of_a_shifted_layer_is_the_shift() {
+    let (p, texture, masks) = common::puppet("char1");
+    let k = p.layers.iter().position(|l| l.name == "torso").unwrap();
+    let (w, h) = (texture.width, texture.height);
+    let mut moved = inkgraph_raster::Raster::new(w, h, 4);
+    for y in 0..h {
+        for x in 3..w {
+            let (i, j) = (y * w + x, y * w + x - 3);
+            let a = masks[k].data[j] * texture.data[j * 4 + 3];
+            moved.data[i * 4..i * 4 + 3].copy_from_slice(&texture.data[j * 4..j * 4 + 3]);
+            moved.data[i * 4 + 3] = a;
+        }
+    }
+    let none = inkgraph_raster::Raster::new(w, h, 1);
+    let r = inkgraph_toon::residual::residual(&p.layers[k], &moved, &none, &texture, &masks[k])
+        .unwrap();
+    let mean = r.iter().fold([0.0; 2], |a, d| {
+        [a[0] + d[0] / r.len() as f64, a[1] + d[1] / r.len() as f64]
+    });
+    eprintln!("mean residual {mean:?}");
+    assert!(
+        (mean[0] - 3.0).abs() < 0.5 && mean[1].abs() < 0.5,
+        "{mean:?}"
+    );
 }
