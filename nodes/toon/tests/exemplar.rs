@@ -48,6 +48,7 @@ fn none() -> Style {
         squash: 0.0,
         squash_frames: 0,
         lag: vec![],
+        bend: 0.0,
         wobble: 0.0,
         boil: 0.0,
         seed: 3,
