@@ -47,6 +47,7 @@ fn clip(p: &inkgraph_toon::puppet::Puppet, n: usize, amp: f64, phase: f64) -> Mo
     }
 }
 
+#[allow(clippy::needless_range_loop)]
 fn main() {
     let n: usize = std::env::args().nth(1).map_or(12, |s| s.parse().unwrap());
     let (p, texture, masks) = common::puppet("char1");
