@@ -7,6 +7,7 @@
 //! | module | what | source |
 //! |---|---|---|
 //! | [`analysis`] | per exemplar frame: P_d by layered ARAP, S_p from attachment points, P_p | ToonSynth §3.1 |
+//! | [`appearance`] | StyLit with G_seg (2) and G_app (1, joint-bilateral smoothed) | ToonSynth §3.2, §4; Fišer et al. 2016 |
 //! | [`bvh`] | BVH parser with `line:col` errors | Biovision hierarchy format |
 //! | [`exemplar`] | the artist model with ground truth: stylized poses, wobble, boiling texture | ToonSynth §3 inputs |
 //! | [`motion`] | 3D skeleton, forward kinematics, resampling (slerp) | ToonSynth §3, §4 (slow motion) |
@@ -20,6 +21,7 @@
 //! | [`search`] | Kovar et al. 2002 distance, search and vote | ToonSynth §3.2, Fig. 5 |
 
 pub mod analysis;
+pub mod appearance;
 pub mod bvh;
 pub mod charcfg;
 mod error;
