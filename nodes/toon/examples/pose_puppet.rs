@@ -132,7 +132,7 @@ pub fn run(styled: bool) {
             seed: 0,
         }
     };
-    let sp = stylize(&so, &style).unwrap();
+    let sp = stylize(&so, &style, None).unwrap();
     let rows = if styled { 2 } else { 1 };
     let mut strip = Raster::filled(w * frames.len(), h * rows, &[1.0, 1.0, 1.0]);
     for (k, &f) in frames.iter().enumerate() {

@@ -66,7 +66,7 @@ fn main() {
         ..Style::default()
     };
     let so = clip(&p, n, 1.0, 0.0);
-    let sp = stylize(&so, &style).unwrap();
+    let sp = stylize(&so, &style, None).unwrap();
     let (mut ta, mut tt, mut tuples, mut shown) = (vec![], vec![], vec![], vec![]);
     for f in 0..n {
         let ex = draw_frame(&p, &texture, &masks, &sp[f], f, &style)

@@ -98,8 +98,15 @@ pub fn landings(m: &Motion2) -> Vec<usize> {
         .collect()
 }
 
-/// The stylized poses S_p of clip `m` under `style`.
-pub fn stylize(m: &Motion2, style: &Style) -> Result<Vec<Pose2>, ToonError> {
+/// The stylized poses S_p of clip `m` under `style`. Exaggeration pushes each bone's angle
+/// away from `reference`'s angle, or, with `None`, from the clip's circular mean. An
+/// analogy's source and target must share one reference: a style that depends on a
+/// clip's statistics is not a function of the pose and could not be transferred.
+pub fn stylize(
+    m: &Motion2,
+    style: &Style,
+    reference: Option<&Pose2>,
+) -> Result<Vec<Pose2>, ToonError> {
     if m.frames.is_empty() {
         return Err(ToonError::Frames {
             input: "motion".into(),
@@ -125,7 +132,7 @@ pub fn stylize(m: &Motion2, style: &Style) -> Result<Vec<Pose2>, ToonError> {
         let (sx, sy) = poses.iter().fold((0.0, 0.0), |a, p| {
             (a.0 + p.angle[j].cos(), a.1 + p.angle[j].sin())
         });
-        let mean = sy.atan2(sx);
+        let mean = reference.map_or(sy.atan2(sx), |r| r.angle[j]);
         for p in &mut poses {
             p.angle[j] = mean + k * wrap(p.angle[j] - mean);
         }

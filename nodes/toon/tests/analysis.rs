@@ -52,7 +52,7 @@ fn the_stylized_pose_is_recovered_within_3_px() {
         squash: 0.0,
         ..Style::default()
     };
-    let sp = stylize(&so, &style).unwrap();
+    let sp = stylize(&so, &style, None).unwrap();
     for f in [3, 11] {
         let ex = draw_frame(&p, &texture, &masks, &sp[f], f, &style).unwrap();
         let so_pose = Pose2::from_positions(&p.skeleton, &so.frames[f]);

@@ -55,7 +55,7 @@ fn stylit_restores_the_detail_that_blending_smooths_away() {
         fps: 24.0,
         frames: vec![rest.positions(&p.skeleton); 4],
     };
-    let sp = stylize(&so, &style).unwrap();
+    let sp = stylize(&so, &style, None).unwrap();
     let mut frames = vec![];
     let mut tuples = vec![];
     for f in 0..4 {

@@ -58,7 +58,7 @@ fn none() -> Style {
 #[test]
 fn an_empty_style_keeps_the_poses() {
     let m = clip(40);
-    for (p, f) in stylize(&m, &none()).unwrap().iter().zip(&m.frames) {
+    for (p, f) in stylize(&m, &none(), None).unwrap().iter().zip(&m.frames) {
         for (a, b) in p.positions(&m.skeleton).iter().zip(f) {
             assert!((a[0] - b[0]).abs() < 1e-9 && (a[1] - b[1]).abs() < 1e-9);
         }
@@ -68,13 +68,14 @@ fn an_empty_style_keeps_the_poses() {
 #[test]
 fn exaggeration_scales_the_swing_about_its_mean_and_lag_delays_it() {
     let m = clip(63);
-    let base = stylize(&m, &none()).unwrap();
+    let base = stylize(&m, &none(), None).unwrap();
     let ex = stylize(
         &m,
         &Style {
             exaggerate: vec![("elbow".into(), 1.5)],
             ..none()
         },
+        None,
     )
     .unwrap();
     // Angles about straight down (π), unwrapped there.
@@ -91,6 +92,7 @@ fn exaggeration_scales_the_swing_about_its_mean_and_lag_delays_it() {
             lag: vec![("elbow".into(), 3)],
             ..none()
         },
+        None,
     )
     .unwrap();
     for f in 3..63 {
@@ -102,6 +104,7 @@ fn exaggeration_scales_the_swing_about_its_mean_and_lag_delays_it() {
             stretch: vec![("hand".into(), 1.2)],
             ..none()
         },
+        None,
     )
     .unwrap();
     assert!((st[5].length[3] - 18.0).abs() < 1e-9);
@@ -119,6 +122,7 @@ fn squash_shortens_bones_at_landings_only() {
             squash_frames: 3,
             ..none()
         },
+        None,
     )
     .unwrap();
     for &h in &hits {
@@ -137,7 +141,8 @@ fn squash_shortens_bones_at_landings_only() {
         &Style {
             lag: vec![("root".into(), 1)],
             ..none()
-        }
+        },
+        None
     )
     .is_err());
     assert!(stylize(
@@ -145,7 +150,8 @@ fn squash_shortens_bones_at_landings_only() {
         &Style {
             lag: vec![("tail".into(), 1)],
             ..none()
-        }
+        },
+        None
     )
     .is_err());
 }

@@ -67,7 +67,8 @@ fn a_new_motion_is_synthesized_in_the_exemplars_style() {
         ..Style::default()
     };
     let so = clip(&p, 12, 1.0, 0.0);
-    let sp = stylize(&so, &style).unwrap();
+    let reference = Pose2::from_positions(&p.skeleton, &p.rest_joints);
+    let sp = stylize(&so, &style, Some(&reference)).unwrap();
     let tuples: Vec<_> = (0..so.frames.len())
         .map(|f| {
             let ex = draw_frame(&p, &texture, &masks, &sp[f], f, &style)
@@ -90,7 +91,7 @@ fn a_new_motion_is_synthesized_in_the_exemplars_style() {
     let synth = Synthesizer::new(&p, &tuples).unwrap();
     // The target: a smaller, later swing, stylized by the same artist model (the truth).
     let to = clip(&p, 10, 0.8, 1.1);
-    let truth_poses = stylize(&to, &style).unwrap();
+    let truth_poses = stylize(&to, &style, Some(&reference)).unwrap();
     let matches: Vec<usize> = search(&so, &to, 4)
         .unwrap()
         .into_iter()
@@ -145,7 +146,8 @@ fn a_source_frame_is_reproduced_from_its_own_tuple() {
         ..Style::default()
     };
     let so = clip(&p, 12, 1.0, 0.0);
-    let sp = stylize(&so, &style).unwrap();
+    let reference = Pose2::from_positions(&p.skeleton, &p.rest_joints);
+    let sp = stylize(&so, &style, Some(&reference)).unwrap();
     let f = 3;
     let ex = draw_frame(&p, &texture, &masks, &sp[f], f, &style)
         .unwrap()
