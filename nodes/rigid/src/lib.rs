@@ -14,6 +14,7 @@ pub mod error;
 pub mod geom;
 pub mod matching;
 pub mod metrics;
+pub mod presets;
 pub mod render;
 pub mod scene;
 pub mod sim;

@@ -212,3 +212,32 @@ pub fn draw(outline: &[P], size: [usize; 2], style: &Style, frame: usize, body: 
     let line = crate::render::closed(outline);
     inkgraph_register::synthetic::stroke(size[0], size[1], &[line], style.pencil, seed)
 }
+
+/// Every body of every frame of `t` drawn in `style` at `size`, as exemplars of source
+/// `source` (the style pairs' drawings).
+pub fn draw_all(t: &Trajectory, source: usize, style: &Style, size: [usize; 2]) -> Vec<crate::analysis::Drawn> {
+    use rayon::prelude::*;
+    let jobs: Vec<(usize, usize)> = (0..t.frames()).flat_map(|f| (0..t.bodies()).map(move |b| (f, b))).collect();
+    jobs.par_iter()
+        .map(|&(frame, body)| {
+            let (outline, _) = stylized_outline(t, body, frame, style, size);
+            let image = draw(&outline, size, style, frame, body);
+            crate::analysis::Drawn { source, frame, body, image, textured: None }
+        })
+        .collect()
+}
+
+/// The ground truth of a whole sequence: per frame, every body's drawing composited
+/// (darkest wins), and each body's true D (normalized frame) per frame.
+pub fn truth_frames(t: &Trajectory, style: &Style, size: [usize; 2]) -> (Vec<Raster>, Vec<Vec<Quadratic>>) {
+    let drawn = draw_all(t, 0, style, size);
+    let mut frames = vec![Raster::filled(size[0], size[1], &[1.0]); t.frames()];
+    for d in &drawn {
+        let f = &mut frames[d.frame];
+        f.data.iter_mut().zip(&d.image.data).for_each(|(a, b)| *a = a.min(*b));
+    }
+    let ds = (0..t.frames())
+        .map(|f| (0..t.bodies()).map(|b| true_deformation(t, b, f, style)).collect())
+        .collect();
+    (frames, ds)
+}
