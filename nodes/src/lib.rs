@@ -11,6 +11,7 @@ pub mod io;
 pub mod previews;
 pub mod register;
 pub mod relief;
+pub mod rigid;
 pub mod synth;
 pub mod timelapse;
 
@@ -34,5 +35,6 @@ pub fn register_all(reg: &mut Registry) {
     synth::register(reg);
     relief::register(reg);
     register::register(reg);
+    rigid::register(reg);
     previews::register(reg);
 }

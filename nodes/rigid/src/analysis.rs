@@ -119,7 +119,9 @@ pub fn analyse(t: &Trajectory, d: &Drawn, params: &AnalysisParams) -> Result<Ana
         Method::Outline => {
             let outline = crate::style::resample_closed(&render::body_outline(t, d.frame, d.body, size), 1.5);
             let start = moments_start(&proxy, &grey, c, s);
-            fit_outline(&outline, &ink_centres(&grey, &mask), c, s, start)
+            // The drawing may reach well beyond the rigid outline (a strong squash).
+            let reach = render::fill(size[0], size[1], &render::body_outline(t, d.frame, d.body, size), 4.0 + 1.5 * s);
+            fit_outline(&outline, &ink_centres(&grey, &reach), c, s, start)
         }
         Method::Push => {
             let pins: Vec<([f64; 2], [f64; 2])> = silhouette_centroid(&grey).map(|q| (c, q)).into_iter().collect();
@@ -217,8 +219,9 @@ fn ink_centres(img: &Raster, mask: &Raster) -> Vec<[f64; 2]> {
 }
 
 /// Fits D (normalized frame `u = (p − c)/s`) moving the proxy outline `outline` (pixels)
-/// onto the drawing's ink by iterated closest points, starting from `start`: each
-/// iteration pairs every outline sample with its nearest ink centre and refits by
+/// onto the drawing's ink by iterated closest points (both ways), starting from `start`: each
+/// iteration pairs every outline sample with its nearest ink centre, and every ink
+/// centre with its nearest sample (weighted to balance the two sets), and refits by
 /// [`fit_ridge`]. The ridge keeps what an outline cannot see (a circle's rotation and
 /// its conic modes) at the identity.
 pub fn fit_outline(outline: &[[f64; 2]], ink: &[[f64; 2]], c: [f64; 2], s: f64, start: Quadratic) -> Quadratic {
@@ -228,19 +231,28 @@ pub fn fit_outline(outline: &[[f64; 2]], ink: &[[f64; 2]], c: [f64; 2], s: f64, 
     if inku.is_empty() {
         return d;
     }
+    let back_w = src.len() as f64 / inku.len() as f64;
     for _ in 0..ICP_ITERATIONS {
-        let dst: Vec<[f64; 2]> = src
-            .iter()
-            .map(|u| {
-                let q = d.apply(*u);
-                *inku
-                    .iter()
-                    .min_by(|a, b| dist2(a, &q).total_cmp(&dist2(b, &q)))
-                    .unwrap_or(&q)
-            })
-            .collect();
-        let w = vec![1.0; src.len()];
-        let next = fit_ridge(&src, &dst, &w, RIDGE);
+        let cur: Vec<[f64; 2]> = src.iter().map(|u| d.apply(*u)).collect();
+        let nearest = |q: &[f64; 2], set: &[[f64; 2]]| {
+            (0..set.len()).min_by(|&a, &b| dist2(&set[a], q).total_cmp(&dist2(&set[b], q))).unwrap_or(0)
+        };
+        // Both ways: every sample to its nearest ink, every ink to its nearest sample, so
+        // a thin squashed outline cannot fold onto one of its sides.
+        let mut from = Vec::with_capacity(src.len() + inku.len());
+        let mut to = Vec::with_capacity(src.len() + inku.len());
+        let mut w = Vec::with_capacity(src.len() + inku.len());
+        for (u, q) in src.iter().zip(&cur) {
+            from.push(*u);
+            to.push(inku[nearest(q, &inku)]);
+            w.push(1.0);
+        }
+        for e in &inku {
+            from.push(src[nearest(e, &cur)]);
+            to.push(*e);
+            w.push(back_w);
+        }
+        let next = fit_ridge(&from, &to, &w, RIDGE);
         let change = src.iter().map(|u| dist2(&next.apply(*u), &d.apply(*u)).sqrt()).fold(0.0, f64::max) * s;
         d = next;
         if change < 0.01 {

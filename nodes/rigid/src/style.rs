@@ -129,16 +129,31 @@ pub fn true_deformation(t: &Trajectory, body: usize, frame: usize, style: &Style
     // Extent of the outline towards the obstacle (normalized), kept in contact.
     let outline = t.scene.bodies[body].outline_at([0.0, 0.0], st.angle, 64);
     let reach = outline.iter().map(|p| -(p[0] * n[0] + p[1] * n[1])).fold(0.0, f64::max) / s_body;
-    let shift = if k_n < 1.0 { (1.0 - k_n.max(0.3)) * reach } else { 0.0 };
-    let map = |u: P| {
+    let map0 = |u: P| {
         let (ut, un) = (u[0] * tan[0] + u[1] * tan[1], u[0] * n[0] + u[1] * n[1]);
         let un2 = un - bend * (ut * ut - 0.5);
         let ut2 = ut + twist * un * un;
         let q = [ut2 * tan[0] + un2 * n[0], ut2 * tan[1] + un2 * n[1]];
-        let q = mul(lin, mul(sq, q));
-        [q[0] - shift * n[0], q[1] - shift * n[1]]
+        mul(lin, mul(sq, q))
     };
-    fit_map(map)
+    // Keep the contact side on the obstacle: at the event frame on its surface, after
+    // it on the rigid body's lowest point along the normal.
+    let lowest = outline.iter().map(|p| {
+        let q = map0([p[0] / s_body, p[1] / s_body]);
+        q[0] * n[0] + q[1] * n[1]
+    }).fold(f64::INFINITY, f64::min);
+    let shift = match nearest_event(&events, frame) {
+        Some(e) if e.frame == frame => {
+            let at = t.contact_surface(e);
+            lowest - ((at[0] - st.pos[0]) * n[0] + (at[1] - st.pos[1]) * n[1]) / s_body
+        }
+        Some(e) if frame > e.frame && g > 1e-3 => lowest + reach,
+        _ => 0.0,
+    };
+    fit_map(|u| {
+        let q = map0(u);
+        [q[0] - shift * n[0], q[1] - shift * n[1]]
+    })
 }
 
 /// The quadratic that `map` is (exact for a quadratic map), fitted on a 5×5 grid.

@@ -194,9 +194,10 @@ pub fn plan_frame(
         if let Some(e) = target.body_events(body).iter().find(|e| e.frame == f) {
             let outline = deformed_outline(target, body, f, size, &d_pix);
             let n = e.normal;
+            let at = target.contact_surface(e);
             let gap = outline
                 .iter()
-                .map(|q| (q[0] - e.point[0] * k) * n[0] + (q[1] - e.point[1] * k) * n[1])
+                .map(|q| (q[0] - at[0] * k) * n[0] + (q[1] - at[1] * k) * n[1])
                 .fold(f64::INFINITY, f64::min);
             shift = -gap;
             d_pix.d[0][5] += shift * n[0];
