@@ -83,3 +83,19 @@ fn a_manifest_naming_a_missing_frame_or_a_wrong_size_drawing_is_refused() {
     let r = ws.run("rigid_interactive.ron", "cache", "out", &[]);
     r.out.expect_contains(&["manifest.ron", "entry 1 (small.png)", "64×64, entry 0's is 128×128"]);
 }
+
+#[test]
+fn a_bad_scene_fails_in_its_node_naming_the_param_and_the_bodies() {
+    let ws = Ws::new();
+    let scene = |bodies: &str| format!(
+        "Graph(version: 1, nodes: {{ \"sim\": Node(op: \"rigid.simulate\", params: (scene: \"(bodies: [{bodies}], frames: 5)\")) }}, outputs: {{ \"t\": \"sim.events\" }})"
+    );
+    let ball = |x: f64| format!("(shape: Circle(radius: 20.0), pos: ({x}, 100.0))");
+    ws.write("overlap.ron", &scene(&format!("{}, {}", ball(100.0), ball(130.0))));
+    let r = ws.run("overlap.ron", "cache", "out", &[]);
+    r.out.expect_contains(&["sim", "scene", "bodies[0] and bodies[1] overlap at frame 0"]);
+    let poly = "(shape: Polygon(points: [(0.0, 0.0), (20.0, 10.0), (40.0, 0.0), (20.0, 30.0)]), pos: (100.0, 100.0))";
+    ws.write("concave.ron", &scene(poly));
+    let r = ws.run("concave.ron", "cache", "out", &[]);
+    r.out.expect_contains(&["sim", "bodies[0].points: the polygon is not convex"]);
+}

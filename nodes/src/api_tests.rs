@@ -53,8 +53,9 @@ fn choice_params_list_their_enum_and_default_to_one_of_them() {
     // nodes share `uniformity`, the staged and fused stage 5 `window` and `fill`; the
     // keyframe, mask and fused cleaning nodes `thresholds`), and the 8 of the
     // registration nodes (case, filter ×2, outside, prefilter ×3, method), and the
-    // relief nodes' `linear_term` ×2, `energy` ×2 and `alpha_rule`.
-    assert_eq!(n, 37, "choice params across the library");
+    // relief nodes' `linear_term` ×2, `energy` ×2 and `alpha_rule`, and the rigid
+    // nodes' `preset` ×2 and `method`.
+    assert_eq!(n, 40, "choice params across the library");
 }
 
 /// Line and column (1-based) of `needle` in `text`.

@@ -24,8 +24,6 @@ mod load;
 mod simulate;
 mod style;
 mod synthesize;
-#[cfg(test)]
-mod tests;
 pub mod values;
 
 pub use values::{RigidAnalysis, RigidTrajectory, StylePairs, ANALYSIS, PAIRS, TRAJECTORY};

@@ -55,7 +55,7 @@ node! {
     inputs {
         /// The source simulations to stylize (the style pairs' sources).
         sources: Vec<RigidTrajectory>,
-        /// The held-out target, stylized as the ground truth (none: `truth` is empty).
+        /// The held-out target, stylized as the ground truth (none: `truth` is one blank frame).
         target: Option<RigidTrajectory>,
     }
     outputs {
@@ -89,7 +89,8 @@ node! {
         }
         let (truth, ds) = match inp.target {
             Some(t) => truth_frames(&t.0, &style, size_of(&t.0)),
-            None => (Vec::new(), Vec::new()),
+            // A frame sequence holds at least one frame: one blank page.
+            None => (vec![inkgraph_raster::Raster::filled(p.size, p.size, &[1.0])], Vec::new()),
         };
         let truth_d: Vec<Vec<[[f64; 6]; 2]>> = ds.iter().map(|f| f.iter().map(|q| q.d).collect()).collect();
         Ok(Outputs {
