@@ -38,7 +38,12 @@ pub struct Analysed {
 pub fn body_proxy(t: &Trajectory, frame: usize, body: usize, size: [usize; 2]) -> (Raster, Raster) {
     let outline = render::body_outline(t, frame, body, size);
     let k = render::scale(t, size);
-    let img = render::ink(size[0], size[1], &[render::closed(&outline)], 2.0 * k.max(0.5));
+    let img = render::ink(
+        size[0],
+        size[1],
+        &[render::closed(&outline)],
+        2.0 * k.max(0.5),
+    );
     let pad = 4.0 + 0.35 * t.scene.bodies[body].scale() * k;
     (img, render::fill(size[0], size[1], &outline, pad))
 }
@@ -46,12 +51,23 @@ pub fn body_proxy(t: &Trajectory, frame: usize, body: usize, size: [usize; 2]) -
 /// Checks that an exemplar names a frame and body the simulation has and has the output
 /// size; `entry` names it in errors.
 pub fn check(t: &Trajectory, d: &Drawn, size: [usize; 2], entry: &str) -> Result<(), RigidError> {
-    let bad = |m: String| RigidError::Exemplar { entry: entry.into(), message: m };
+    let bad = |m: String| RigidError::Exemplar {
+        entry: entry.into(),
+        message: m,
+    };
     if d.frame >= t.frames() {
-        return Err(bad(format!("frame {} is past the simulation's {} frames", d.frame, t.frames())));
+        return Err(bad(format!(
+            "frame {} is past the simulation's {} frames",
+            d.frame,
+            t.frames()
+        )));
     }
     if d.body >= t.bodies() {
-        return Err(bad(format!("body {} is not among the simulation's {} bodies", d.body, t.bodies())));
+        return Err(bad(format!(
+            "body {} is not among the simulation's {} bodies",
+            d.body,
+            t.bodies()
+        )));
     }
     if (d.image.width, d.image.height) != (size[0], size[1]) {
         return Err(bad(format!(
@@ -89,7 +105,13 @@ pub struct AnalysisParams {
 
 impl Default for AnalysisParams {
     fn default() -> Self {
-        AnalysisParams { method: Method::Outline, push: QuadraticParams { pin_weight: 2.0, ..QuadraticParams::default() } }
+        AnalysisParams {
+            method: Method::Outline,
+            push: QuadraticParams {
+                pin_weight: 2.0,
+                ..QuadraticParams::default()
+            },
+        }
     }
 }
 
@@ -117,30 +139,53 @@ pub fn analyse(t: &Trajectory, d: &Drawn, params: &AnalysisParams) -> Result<Ana
     let s = t.scene.bodies[d.body].scale() * k;
     let dn = match params.method {
         Method::Outline => {
-            let outline = crate::style::resample_closed(&render::body_outline(t, d.frame, d.body, size), 1.5);
+            let outline =
+                crate::style::resample_closed(&render::body_outline(t, d.frame, d.body, size), 1.5);
             let start = moments_start(&proxy, &grey, c, s);
             // The drawing may reach well beyond the rigid outline (a strong squash).
-            let reach = render::fill(size[0], size[1], &render::body_outline(t, d.frame, d.body, size), 4.0 + 1.5 * s);
+            let reach = render::fill(
+                size[0],
+                size[1],
+                &render::body_outline(t, d.frame, d.body, size),
+                4.0 + 1.5 * s,
+            );
             fit_outline(&outline, &ink_centres(&grey, &reach), c, s, start)
         }
         Method::Push => {
-            let pins: Vec<([f64; 2], [f64; 2])> = silhouette_centroid(&grey).map(|q| (c, q)).into_iter().collect();
-            let reg = quadratic::register(&proxy, &mask, &grey, &params.push, &pins).map_err(|e| RigidError::Register {
-                what: format!("source {} frame {} body {}", d.source, d.frame, d.body),
-                source: e,
-            })?;
+            let pins: Vec<([f64; 2], [f64; 2])> = silhouette_centroid(&grey)
+                .map(|q| (c, q))
+                .into_iter()
+                .collect();
+            let reg =
+                quadratic::register(&proxy, &mask, &grey, &params.push, &pins).map_err(|e| {
+                    RigidError::Register {
+                        what: format!("source {} frame {} body {}", d.source, d.frame, d.body),
+                        source: e,
+                    }
+                })?;
             reg.d.in_frame(c, s)
         }
     };
     let d_pix = Quadratic::from_frame(&dn, c, s);
-    Ok(Analysed { source: d.source, frame: d.frame, body: d.body, d_pix, d: dn })
+    Ok(Analysed {
+        source: d.source,
+        frame: d.frame,
+        body: d.body,
+        d_pix,
+        d: dn,
+    })
 }
 
 /// The residual frame f^r(p) = f^e(D p̃) (§6 "Extraction of the residual").
 pub fn residual(d: &Drawn, a: &Analysed) -> Result<Raster, RigidError> {
-    quadratic::rectify(&grey(&d.image), &a.d_pix, Filter::Bilinear).map_err(|e| RigidError::Register {
-        what: format!("residual of source {} frame {} body {}", d.source, d.frame, d.body),
-        source: e,
+    quadratic::rectify(&grey(&d.image), &a.d_pix, Filter::Bilinear).map_err(|e| {
+        RigidError::Register {
+            what: format!(
+                "residual of source {} frame {} body {}",
+                d.source, d.frame, d.body
+            ),
+            source: e,
+        }
     })
 }
 
@@ -174,9 +219,9 @@ pub fn fit_ridge(src: &[[f64; 2]], dst: &[[f64; 2]], w: &[f64], ridge: f64) -> Q
     let id = Quadratic::identity();
     let total: f64 = w.iter().sum::<f64>().max(1e-12);
     let mut out = id;
-    for r in 0..2 {
+    for (r, b_r) in b.iter().enumerate() {
         let mut mr = m;
-        let mut br = b[r];
+        let mut br = *b_r;
         for c in 0..5 {
             mr[(c, c)] += ridge * total;
             br[c] += ridge * total * id.d[r][c];
@@ -224,9 +269,21 @@ fn ink_centres(img: &Raster, mask: &Raster) -> Vec<[f64; 2]> {
 /// centre with its nearest sample (weighted to balance the two sets), and refits by
 /// [`fit_ridge`]. The ridge keeps what an outline cannot see (a circle's rotation and
 /// its conic modes) at the identity.
-pub fn fit_outline(outline: &[[f64; 2]], ink: &[[f64; 2]], c: [f64; 2], s: f64, start: Quadratic) -> Quadratic {
-    let src: Vec<[f64; 2]> = outline.iter().map(|p| [(p[0] - c[0]) / s, (p[1] - c[1]) / s]).collect();
-    let inku: Vec<[f64; 2]> = ink.iter().map(|p| [(p[0] - c[0]) / s, (p[1] - c[1]) / s]).collect();
+pub fn fit_outline(
+    outline: &[[f64; 2]],
+    ink: &[[f64; 2]],
+    c: [f64; 2],
+    s: f64,
+    start: Quadratic,
+) -> Quadratic {
+    let src: Vec<[f64; 2]> = outline
+        .iter()
+        .map(|p| [(p[0] - c[0]) / s, (p[1] - c[1]) / s])
+        .collect();
+    let inku: Vec<[f64; 2]> = ink
+        .iter()
+        .map(|p| [(p[0] - c[0]) / s, (p[1] - c[1]) / s])
+        .collect();
     let mut d = start;
     if inku.is_empty() {
         return d;
@@ -235,7 +292,9 @@ pub fn fit_outline(outline: &[[f64; 2]], ink: &[[f64; 2]], c: [f64; 2], s: f64, 
     for _ in 0..ICP_ITERATIONS {
         let cur: Vec<[f64; 2]> = src.iter().map(|u| d.apply(*u)).collect();
         let nearest = |q: &[f64; 2], set: &[[f64; 2]]| {
-            (0..set.len()).min_by(|&a, &b| dist2(&set[a], q).total_cmp(&dist2(&set[b], q))).unwrap_or(0)
+            (0..set.len())
+                .min_by(|&a, &b| dist2(&set[a], q).total_cmp(&dist2(&set[b], q)))
+                .unwrap_or(0)
         };
         // Both ways: every sample to its nearest ink, every ink to its nearest sample, so
         // a thin squashed outline cannot fold onto one of its sides.
@@ -253,7 +312,11 @@ pub fn fit_outline(outline: &[[f64; 2]], ink: &[[f64; 2]], c: [f64; 2], s: f64, 
             w.push(back_w);
         }
         let next = fit_ridge(&from, &to, &w, RIDGE);
-        let change = src.iter().map(|u| dist2(&next.apply(*u), &d.apply(*u)).sqrt()).fold(0.0, f64::max) * s;
+        let change = src
+            .iter()
+            .map(|u| dist2(&next.apply(*u), &d.apply(*u)).sqrt())
+            .fold(0.0, f64::max)
+            * s;
         d = next;
         if change < 0.01 {
             break;
@@ -267,13 +330,20 @@ fn moments(img: &Raster, c: [f64; 2], s: f64) -> Option<([f64; 2], [[f64; 2]; 2]
     let sil = crate::metrics::silhouette(img);
     let pts: Vec<[f64; 2]> = (0..sil.len())
         .filter(|&i| sil[i])
-        .map(|i| [((i % img.width) as f64 - c[0]) / s, ((i / img.width) as f64 - c[1]) / s])
+        .map(|i| {
+            [
+                ((i % img.width) as f64 - c[0]) / s,
+                ((i / img.width) as f64 - c[1]) / s,
+            ]
+        })
         .collect();
     if pts.len() < 3 {
         return None;
     }
     let n = pts.len() as f64;
-    let m = pts.iter().fold([0.0; 2], |a, p| [a[0] + p[0] / n, a[1] + p[1] / n]);
+    let m = pts
+        .iter()
+        .fold([0.0; 2], |a, p| [a[0] + p[0] / n, a[1] + p[1] / n]);
     let mut cov = [[0.0; 2]; 2];
     for p in &pts {
         let d = [p[0] - m[0], p[1] - m[1]];
@@ -291,9 +361,15 @@ fn sqrt_spd(m: [[f64; 2]; 2]) -> ([[f64; 2]; 2], [[f64; 2]; 2]) {
     let det = (m[0][0] * m[1][1] - m[0][1] * m[1][0]).max(1e-18);
     let sd = det.sqrt();
     let t = (m[0][0] + m[1][1] + 2.0 * sd).max(1e-18).sqrt();
-    let r = [[(m[0][0] + sd) / t, m[0][1] / t], [m[1][0] / t, (m[1][1] + sd) / t]];
+    let r = [
+        [(m[0][0] + sd) / t, m[0][1] / t],
+        [m[1][0] / t, (m[1][1] + sd) / t],
+    ];
     let rd = r[0][0] * r[1][1] - r[0][1] * r[1][0];
-    (r, [[r[1][1] / rd, -r[0][1] / rd], [-r[1][0] / rd, r[0][0] / rd]])
+    (
+        r,
+        [[r[1][1] / rd, -r[0][1] / rd], [-r[1][0] / rd, r[0][0] / rd]],
+    )
 }
 
 /// An affine start for the outline fit from the silhouettes' moments: the proxy's
@@ -306,10 +382,19 @@ pub fn moments_start(proxy: &Raster, drawing: &Raster, c: [f64; 2], s: f64) -> Q
     let (_, ip) = sqrt_spd(cp);
     let (re, _) = sqrt_spd(ce);
     let a = [
-        [re[0][0] * ip[0][0] + re[0][1] * ip[1][0], re[0][0] * ip[0][1] + re[0][1] * ip[1][1]],
-        [re[1][0] * ip[0][0] + re[1][1] * ip[1][0], re[1][0] * ip[0][1] + re[1][1] * ip[1][1]],
+        [
+            re[0][0] * ip[0][0] + re[0][1] * ip[1][0],
+            re[0][0] * ip[0][1] + re[0][1] * ip[1][1],
+        ],
+        [
+            re[1][0] * ip[0][0] + re[1][1] * ip[1][0],
+            re[1][0] * ip[0][1] + re[1][1] * ip[1][1],
+        ],
     ];
-    let t = [me[0] - a[0][0] * mp[0] - a[0][1] * mp[1], me[1] - a[1][0] * mp[0] - a[1][1] * mp[1]];
+    let t = [
+        me[0] - a[0][0] * mp[0] - a[0][1] * mp[1],
+        me[1] - a[1][0] * mp[0] - a[1][1] * mp[1],
+    ];
     Quadratic::from_affine(a, t)
 }
 

@@ -21,7 +21,11 @@ pub struct Augment {
 
 impl Augment {
     /// No change.
-    pub const IDENTITY: Augment = Augment { gamma: 0.0, rho: 1.0, flip: false };
+    pub const IDENTITY: Augment = Augment {
+        gamma: 0.0,
+        rho: 1.0,
+        flip: false,
+    };
 
     /// `G = R_γ F` (F mirrors x when flipping).
     pub fn linear(&self) -> [[f64; 2]; 2] {
@@ -34,7 +38,10 @@ impl Augment {
     pub fn inverse_linear(&self) -> [[f64; 2]; 2] {
         let g = self.linear();
         let det = g[0][0] * g[1][1] - g[0][1] * g[1][0];
-        [[g[1][1] / det, -g[0][1] / det], [-g[1][0] / det, g[0][0] / det]]
+        [
+            [g[1][1] / det, -g[0][1] / det],
+            [-g[1][0] / det, g[0][0] / det],
+        ]
     }
 
     /// A vector through `G`.
@@ -44,7 +51,14 @@ impl Augment {
 
     /// An angle (direction or body angle) through `G`.
     pub fn angle(&self, a: f64) -> f64 {
-        wrap(self.gamma + if self.flip { std::f64::consts::PI - a } else { a })
+        wrap(
+            self.gamma
+                + if self.flip {
+                    std::f64::consts::PI - a
+                } else {
+                    a
+                },
+        )
     }
 
     /// A body's absolute angle through `G` (a mirrored body turns the other way).
@@ -55,12 +69,26 @@ impl Augment {
     /// The descriptor seen through the augmentation.
     pub fn descriptor(&self, d: &Descriptor) -> Descriptor {
         Descriptor {
-            vel: d.vel.iter().map(|v| {
-                let w = self.vector(*v);
-                [w[0] * self.rho, w[1] * self.rho]
-            }).collect(),
+            vel: d
+                .vel
+                .iter()
+                .map(|v| {
+                    let w = self.vector(*v);
+                    [w[0] * self.rho, w[1] * self.rho]
+                })
+                .collect(),
             dir: d.dir.iter().map(|a| self.angle(*a)).collect(),
-            rot: d.rot.iter().map(|a| if self.flip { wrap(-a - std::f64::consts::PI) } else { *a }).collect(),
+            rot: d
+                .rot
+                .iter()
+                .map(|a| {
+                    if self.flip {
+                        wrap(-a - std::f64::consts::PI)
+                    } else {
+                        *a
+                    }
+                })
+                .collect(),
             mean_speed: d.mean_speed * self.rho,
         }
     }
@@ -76,7 +104,10 @@ impl Augment {
 }
 
 fn mul(m: [[f64; 2]; 2], p: P) -> P {
-    [m[0][0] * p[0] + m[0][1] * p[1], m[1][0] * p[0] + m[1][1] * p[1]]
+    [
+        m[0][0] * p[0] + m[0][1] * p[1],
+        m[1][0] * p[0] + m[1][1] * p[1],
+    ]
 }
 
 /// The rotations γ the target needs: for every target contact, the turn from the
@@ -99,7 +130,11 @@ pub fn augmentations(target: &Trajectory, scales: &[f64], flip: bool) -> Vec<Aug
         for &rho in scales {
             for f in [false, true] {
                 if !f || flip {
-                    out.push(Augment { gamma, rho, flip: f });
+                    out.push(Augment {
+                        gamma,
+                        rho,
+                        flip: f,
+                    });
                 }
             }
         }
@@ -113,8 +148,17 @@ mod tests {
 
     #[test]
     fn deformation_conjugation_is_exact_and_invertible() {
-        let d = fit_map(|u| [1.2 * u[0] + 0.1 * u[1] * u[1], 0.8 * u[1] + 0.05 * u[0] * u[1] + 0.02]);
-        let a = Augment { gamma: 0.7, rho: 0.5, flip: true };
+        let d = fit_map(|u| {
+            [
+                1.2 * u[0] + 0.1 * u[1] * u[1],
+                0.8 * u[1] + 0.05 * u[0] * u[1] + 0.02,
+            ]
+        });
+        let a = Augment {
+            gamma: 0.7,
+            rho: 0.5,
+            flip: true,
+        };
         let da = a.deformation(&d);
         for u in [[0.3, -0.4], [-0.9, 0.2], [0.0, 0.0]] {
             let lhs = da.apply(a.vector(u));
@@ -125,7 +169,11 @@ mod tests {
 
     #[test]
     fn flip_mirrors_directions() {
-        let a = Augment { gamma: 0.0, rho: 1.0, flip: true };
+        let a = Augment {
+            gamma: 0.0,
+            rho: 1.0,
+            flip: true,
+        };
         let v = [3.0, 4.0];
         let w = a.vector(v);
         assert_eq!(w, [-3.0, 4.0]);

@@ -23,7 +23,9 @@ pub fn centroid(poly: &[P]) -> P {
     let a = area(poly);
     let n = poly.len();
     if a.abs() < 1e-12 {
-        let s = poly.iter().fold([0.0; 2], |s, p| [s[0] + p[0], s[1] + p[1]]);
+        let s = poly
+            .iter()
+            .fold([0.0; 2], |s, p| [s[0] + p[0], s[1] + p[1]]);
         return [s[0] / n as f64, s[1] / n as f64];
     }
     let mut c = [0.0; 2];
@@ -58,10 +60,11 @@ pub fn place(local: &[P], c: P, angle: f64) -> Vec<P> {
 }
 
 fn project(poly: &[P], axis: P) -> (f64, f64) {
-    poly.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-        let d = p[0] * axis[0] + p[1] * axis[1];
-        (lo.min(d), hi.max(d))
-    })
+    poly.iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            let d = p[0] * axis[0] + p[1] * axis[1];
+            (lo.min(d), hi.max(d))
+        })
 }
 
 fn edge_normals(poly: &[P]) -> Vec<P> {

@@ -18,9 +18,9 @@ pub mod presets;
 pub mod render;
 pub mod scene;
 pub mod sim;
-pub mod synth;
 pub mod style;
 pub mod subseq;
+pub mod synth;
 pub mod trajectory;
 
 pub use error::RigidError;

@@ -26,7 +26,13 @@ pub struct MatchParams {
 
 impl Default for MatchParams {
     fn default() -> Self {
-        MatchParams { k: 3, n: 20, lambdas: Lambdas::default(), xi_max: 1.0, damping: true }
+        MatchParams {
+            k: 3,
+            n: 20,
+            lambdas: Lambdas::default(),
+            xi_max: 1.0,
+            damping: true,
+        }
     }
 }
 
@@ -51,12 +57,22 @@ pub struct Neighbour {
 impl Neighbour {
     /// The augmentation it was seen through.
     pub fn augment(&self) -> Augment {
-        Augment { gamma: self.gamma, rho: self.rho, flip: self.flip }
+        Augment {
+            gamma: self.gamma,
+            rho: self.rho,
+            flip: self.flip,
+        }
     }
 
     /// Its sub-sequence.
     pub fn sub(&self) -> SubSeq {
-        SubSeq { body: self.body, key: self.key, start: self.start, end: self.end, event: true }
+        SubSeq {
+            body: self.body,
+            key: self.key,
+            start: self.start,
+            end: self.end,
+            event: true,
+        }
     }
 }
 
@@ -66,7 +82,10 @@ pub fn source_subsequences(sources: &[Trajectory], analysed: &[Analysed]) -> Vec
     for (si, s) in sources.iter().enumerate() {
         for b in 0..s.bodies() {
             for sub in subsequences(s, b) {
-                if analysed.iter().any(|a| a.source == si && a.body == b && sub.contains(a.frame)) {
+                if analysed
+                    .iter()
+                    .any(|a| a.source == si && a.body == b && sub.contains(a.frame))
+                {
                     out.push((si, sub));
                 }
             }
@@ -106,7 +125,12 @@ pub fn neighbours(
         for a in augs {
             let steps = common_steps([sh[0] * a.rho, sh[1] * a.rho], th, p.n);
             let dt = descriptor(target, tsub, p.n, steps);
-            let ds = a.descriptor(&descriptor(src, ssub, p.n, [steps[0] / a.rho, steps[1] / a.rho]));
+            let ds = a.descriptor(&descriptor(
+                src,
+                ssub,
+                p.n,
+                [steps[0] / a.rho, steps[1] / a.rho],
+            ));
             let d = diff(&ds, &dt, &p.lambdas, symmetry);
             let x = xi(ds.mean_speed, dt.mean_speed, p);
             all.push(Neighbour {
@@ -129,7 +153,13 @@ pub fn neighbours(
     let zero = all.iter().any(|n| n.diff <= 1e-12);
     let inv: Vec<f64> = all
         .iter()
-        .map(|n| if zero { (n.diff <= 1e-12) as u8 as f64 } else { 1.0 / n.diff })
+        .map(|n| {
+            if zero {
+                (n.diff <= 1e-12) as u8 as f64
+            } else {
+                1.0 / n.diff
+            }
+        })
         .collect();
     let sum: f64 = inv.iter().sum();
     for (n, w) in all.iter_mut().zip(inv) {
@@ -147,13 +177,24 @@ pub fn source_frame(tsub: &SubSeq, ssub: &SubSeq, f: usize) -> usize {
     } else {
         (tsub.end - tsub.key, ssub.end - ssub.key)
     };
-    let ts = if t_half == 0 { 0.0 } else { tau * s_half as f64 / t_half as f64 };
-    (ssub.key as f64 + ts).round().clamp(ssub.start as f64, ssub.end as f64) as usize
+    let ts = if t_half == 0 {
+        0.0
+    } else {
+        tau * s_half as f64 / t_half as f64
+    };
+    (ssub.key as f64 + ts)
+        .round()
+        .clamp(ssub.start as f64, ssub.end as f64) as usize
 }
 
 /// The analysed exemplar of (`source`, `body`) nearest to `frame`, preferring those in
 /// `sub` (sparse exemplars: the nearest drawn frame stands in).
-pub fn nearest_exemplar(analysed: &[Analysed], source: usize, sub: &SubSeq, frame: usize) -> Option<usize> {
+pub fn nearest_exemplar(
+    analysed: &[Analysed],
+    source: usize,
+    sub: &SubSeq,
+    frame: usize,
+) -> Option<usize> {
     let dist = |a: &Analysed| (a.frame as i64 - frame as i64).unsigned_abs();
     let mine = |a: &Analysed| a.source == source && a.body == sub.body;
     (0..analysed.len())

@@ -5,7 +5,9 @@ use inkgraph_raster::Raster;
 
 /// Ink pixels (value < ½ in channel 0).
 fn ink(img: &Raster) -> Vec<bool> {
-    (0..img.width * img.height).map(|i| img.data[i * img.channels] < 0.5).collect()
+    (0..img.width * img.height)
+        .map(|i| img.data[i * img.channels] < 0.5)
+        .collect()
 }
 
 /// The silhouette: every pixel not reachable from the border without crossing ink.
@@ -13,17 +15,28 @@ pub fn silhouette(img: &Raster) -> Vec<bool> {
     let (w, h) = (img.width, img.height);
     let wall = ink(img);
     let mut outside = vec![false; w * h];
-    let mut stack: Vec<usize> = (0..w).flat_map(|x| [x, (h - 1) * w + x]).chain((0..h).flat_map(|y| [y * w, y * w + w - 1])).collect();
+    let mut stack: Vec<usize> = (0..w)
+        .flat_map(|x| [x, (h - 1) * w + x])
+        .chain((0..h).flat_map(|y| [y * w, y * w + w - 1]))
+        .collect();
     while let Some(i) = stack.pop() {
         if outside[i] || wall[i] {
             continue;
         }
         outside[i] = true;
         let (x, y) = (i % w, i / w);
-        if x > 0 { stack.push(i - 1); }
-        if x + 1 < w { stack.push(i + 1); }
-        if y > 0 { stack.push(i - w); }
-        if y + 1 < h { stack.push(i + w); }
+        if x > 0 {
+            stack.push(i - 1);
+        }
+        if x + 1 < w {
+            stack.push(i + 1);
+        }
+        if y > 0 {
+            stack.push(i - w);
+        }
+        if y + 1 < h {
+            stack.push(i + w);
+        }
     }
     outside.into_iter().map(|o| !o).collect()
 }
@@ -33,14 +46,20 @@ pub fn iou(a: &Raster, b: &Raster) -> f64 {
     let (sa, sb) = (silhouette(a), silhouette(b));
     let inter = sa.iter().zip(&sb).filter(|(x, y)| **x && **y).count();
     let union = sa.iter().zip(&sb).filter(|(x, y)| **x || **y).count();
-    if union == 0 { 1.0 } else { inter as f64 / union as f64 }
+    if union == 0 {
+        1.0
+    } else {
+        inter as f64 / union as f64
+    }
 }
 
 /// Outline pixels: silhouette pixels with a 4-neighbour outside it.
 fn outline(img: &Raster) -> Vec<[f64; 2]> {
     let (w, h) = (img.width, img.height);
     let s = silhouette(img);
-    let at = |x: i64, y: i64| x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h && s[y as usize * w + x as usize];
+    let at = |x: i64, y: i64| {
+        x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h && s[y as usize * w + x as usize]
+    };
     let mut out = Vec::new();
     for y in 0..h as i64 {
         for x in 0..w as i64 {
@@ -55,7 +74,12 @@ fn outline(img: &Raster) -> Vec<[f64; 2]> {
 fn mean_nearest(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
     let d: f64 = a
         .iter()
-        .map(|p| b.iter().map(|q| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).fold(f64::INFINITY, f64::min).sqrt())
+        .map(|p| {
+            b.iter()
+                .map(|q| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2))
+                .fold(f64::INFINITY, f64::min)
+                .sqrt()
+        })
         .sum();
     d / a.len().max(1) as f64
 }
@@ -77,10 +101,12 @@ mod tests {
     use crate::render::{closed, ink as draw};
 
     fn circle(c: [f64; 2], r: f64) -> Raster {
-        let pts: Vec<[f64; 2]> = (0..64).map(|k| {
-            let a = std::f64::consts::TAU * k as f64 / 64.0;
-            [c[0] + r * a.cos(), c[1] + r * a.sin()]
-        }).collect();
+        let pts: Vec<[f64; 2]> = (0..64)
+            .map(|k| {
+                let a = std::f64::consts::TAU * k as f64 / 64.0;
+                [c[0] + r * a.cos(), c[1] + r * a.sin()]
+            })
+            .collect();
         draw(96, 96, &[closed(&pts)], 2.0)
     }
 

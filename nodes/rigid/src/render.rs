@@ -39,7 +39,9 @@ fn distances(w: usize, h: usize, lines: &[Vec<P>], reach: f64) -> Vec<f64> {
 /// Dark lines on white paper (one channel): clean strokes of `width` px.
 pub fn ink(w: usize, h: usize, lines: &[Vec<P>], width: f64) -> Raster {
     let dist = distances(w, h, lines, width / 2.0 + 1.0);
-    Raster::from_fn(w, h, 1, |x, y, px| px[0] = (1.0 - cover(dist[y * w + x], width)) as f32)
+    Raster::from_fn(w, h, 1, |x, y, px| {
+        px[0] = (1.0 - cover(dist[y * w + x], width)) as f32
+    })
 }
 
 /// A closed polyline (first vertex repeated at the end).
@@ -109,7 +111,10 @@ pub fn proxy_frame(t: &Trajectory, frame: usize, size: [usize; 2], obstacles: bo
             .map(|o| o.points.iter().map(|p| [p[0] * k, p[1] * k]).collect())
             .collect();
         let g = ink(size[0], size[1], &obs, 2.0 * k.max(0.5));
-        img.data.iter_mut().zip(&g.data).for_each(|(a, b)| *a = a.min(0.5 + 0.5 * b));
+        img.data
+            .iter_mut()
+            .zip(&g.data)
+            .for_each(|(a, b)| *a = a.min(0.5 + 0.5 * b));
     }
     img
 }

@@ -117,7 +117,10 @@ impl Scene {
     /// Checks ranges, convexity and that nothing overlaps at frame 0.
     pub fn validate(&self) -> Result<(), RigidError> {
         if !(self.fps.is_finite() && self.fps > 0.0) {
-            return Err(RigidError::invalid("fps", format!("{} is not > 0", self.fps)));
+            return Err(RigidError::invalid(
+                "fps",
+                format!("{} is not > 0", self.fps),
+            ));
         }
         if self.substeps == 0 || self.substeps > 1000 {
             return Err(RigidError::invalid("substeps", "must be 1–1000"));
@@ -141,17 +144,29 @@ impl Scene {
     }
 
     fn check_overlaps(&self) -> Result<(), RigidError> {
-        let polys: Vec<Vec<P>> = self.bodies.iter().map(|b| b.outline_at(b.pos, b.angle, 64)).collect();
+        let polys: Vec<Vec<P>> = self
+            .bodies
+            .iter()
+            .map(|b| b.outline_at(b.pos, b.angle, 64))
+            .collect();
         for i in 0..polys.len() {
             for j in i + 1..polys.len() {
                 if let Some(depth) = geom::convex_overlap(&polys[i], &polys[j]) {
-                    return Err(RigidError::Overlap { a: i, b: format!("bodies[{j}]"), depth });
+                    return Err(RigidError::Overlap {
+                        a: i,
+                        b: format!("bodies[{j}]"),
+                        depth,
+                    });
                 }
             }
             for (k, o) in self.obstacles.iter().enumerate() {
                 let depth = geom::polyline_penetration(&polys[i], &o.points);
                 if depth > 0.01 {
-                    return Err(RigidError::Overlap { a: i, b: format!("obstacles[{k}]"), depth });
+                    return Err(RigidError::Overlap {
+                        a: i,
+                        b: format!("obstacles[{k}]"),
+                        depth,
+                    });
                 }
             }
         }
@@ -166,7 +181,10 @@ fn validate_body(i: usize, b: &Body) -> Result<(), RigidError> {
         return Err(RigidError::invalid(f("pos/vel/angle/angvel"), "not finite"));
     }
     if !(b.density.is_finite() && b.density > 0.0) {
-        return Err(RigidError::invalid(f("density"), format!("{} is not > 0", b.density)));
+        return Err(RigidError::invalid(
+            f("density"),
+            format!("{} is not > 0", b.density),
+        ));
     }
     if !(0.0..=1.0).contains(&b.restitution) {
         return Err(RigidError::invalid(f("restitution"), "must be in 0–1"));
@@ -175,15 +193,18 @@ fn validate_body(i: usize, b: &Body) -> Result<(), RigidError> {
         return Err(RigidError::invalid(f("friction"), "must be ≥ 0"));
     }
     match &b.shape {
-        Shape::Circle { radius } if !(radius.is_finite() && *radius >= 1.0) => {
-            Err(RigidError::invalid(f("radius"), format!("{radius} is not ≥ 1 px")))
-        }
+        Shape::Circle { radius } if !(radius.is_finite() && *radius >= 1.0) => Err(
+            RigidError::invalid(f("radius"), format!("{radius} is not ≥ 1 px")),
+        ),
         Shape::Box { w, h } if !(w.is_finite() && h.is_finite() && *w >= 1.0 && *h >= 1.0) => {
             Err(RigidError::invalid(f("w/h"), "must be ≥ 1 px"))
         }
         Shape::Polygon { points } => {
             if points.len() < 3 || !points.iter().flatten().all(|x| x.is_finite()) {
-                return Err(RigidError::invalid(f("points"), "needs ≥ 3 finite vertices"));
+                return Err(RigidError::invalid(
+                    f("points"),
+                    "needs ≥ 3 finite vertices",
+                ));
             }
             if geom::area(points).abs() < 1.0 {
                 return Err(RigidError::invalid(f("points"), "the polygon has no area"));
@@ -199,10 +220,16 @@ fn validate_body(i: usize, b: &Body) -> Result<(), RigidError> {
 
 fn validate_obstacle(i: usize, o: &Obstacle) -> Result<(), RigidError> {
     if o.points.len() < 2 || !o.points.iter().flatten().all(|x| x.is_finite()) {
-        return Err(RigidError::invalid(format!("obstacles[{i}].points"), "needs ≥ 2 finite vertices"));
+        return Err(RigidError::invalid(
+            format!("obstacles[{i}].points"),
+            "needs ≥ 2 finite vertices",
+        ));
     }
-    if !(0.0..=1.0).contains(&o.restitution) || !(o.friction.is_finite() && o.friction >= 0.0) {
-        return Err(RigidError::invalid(format!("obstacles[{i}]"), "restitution in 0–1, friction ≥ 0"));
+    if !((0.0..=1.0).contains(&o.restitution) && o.friction.is_finite() && o.friction >= 0.0) {
+        return Err(RigidError::invalid(
+            format!("obstacles[{i}]"),
+            "restitution in 0–1, friction ≥ 0",
+        ));
     }
     Ok(())
 }

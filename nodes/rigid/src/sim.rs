@@ -40,7 +40,8 @@ fn collider_of(b: &Body, i: usize) -> Result<ColliderBuilder, RigidError> {
         Shape::Box { w, h } => ColliderBuilder::cuboid((w / 2.0) as f32, (h / 2.0) as f32),
         Shape::Polygon { .. } => {
             let pts: Vec<Vector> = b.local_outline(0).into_iter().map(v).collect();
-            ColliderBuilder::convex_polyline(pts).ok_or(RigidError::NonConvex { body: i, vertex: 0 })?
+            ColliderBuilder::convex_polyline(pts)
+                .ok_or(RigidError::NonConvex { body: i, vertex: 0 })?
         }
     };
     Ok(c.density(b.density as f32)
@@ -81,7 +82,11 @@ fn build(scene: &Scene) -> Result<World, RigidError> {
         let h = world.insert_collider(c, None);
         owner.insert(h.into_raw_parts(), Other::Obstacle(k));
     }
-    Ok(World { world, handles, owner })
+    Ok(World {
+        world,
+        handles,
+        owner,
+    })
 }
 
 /// One pair's contact within a frame: the impulse summed over steps, and the point and
@@ -106,7 +111,12 @@ fn touches(w: &World, acc: &mut BTreeMap<(Other, Other), Touch>) {
             continue;
         };
         let c1 = &w.world.colliders[pair.collider1];
-        let mut t = Touch { impulse: 0.0, best: -1.0, point: [0.0; 2], normal: [0.0; 2] };
+        let mut t = Touch {
+            impulse: 0.0,
+            best: -1.0,
+            point: [0.0; 2],
+            normal: [0.0; 2],
+        };
         for m in pair.solver_manifolds() {
             let imp: f64 = m.points.iter().map(|p| p.data.impulse as f64).sum();
             t.impulse += imp;
@@ -154,7 +164,10 @@ pub fn simulate(scene: &Scene, opts: &EventOptions) -> Result<Trajectory, RigidE
     scene.validate()?;
     let mut w = build(scene)?;
     let mut states = vec![states_of(&w, None)];
-    states[0].iter_mut().zip(&scene.bodies).for_each(|(s, b)| s.angle = b.angle);
+    states[0]
+        .iter_mut()
+        .zip(&scene.bodies)
+        .for_each(|(s, b)| s.angle = b.angle);
     let mut last_touch: BTreeMap<(Other, Other), usize> = BTreeMap::new();
     let mut events = Vec::new();
     for f in 1..scene.frames {
@@ -174,8 +187,12 @@ pub fn simulate(scene: &Scene, opts: &EventOptions) -> Result<Trajectory, RigidE
         states.push(now);
     }
     derive_directions(&mut states);
-    events.sort_by(|x: &Event, y: &Event| (x.frame, x.body).cmp(&(y.frame, y.body)));
-    Ok(Trajectory { scene: scene.clone(), states, events })
+    events.sort_by_key(|e: &Event| (e.frame, e.body));
+    Ok(Trajectory {
+        scene: scene.clone(),
+        states,
+        events,
+    })
 }
 
 /// The events of one starting contact: one per body involved, the normal pointing into
@@ -200,7 +217,15 @@ fn push_events(
         };
         let approach = -((vel[0] - other_vel[0]) * n[0] + (vel[1] - other_vel[1]) * n[1]);
         if approach >= opts.min_approach {
-            out.push(Event { frame, body: i, other, point: t.point, normal: n, impulse: t.impulse, approach });
+            out.push(Event {
+                frame,
+                body: i,
+                other,
+                point: t.point,
+                normal: n,
+                impulse: t.impulse,
+                approach,
+            });
         }
     }
 }

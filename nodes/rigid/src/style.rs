@@ -63,12 +63,24 @@ impl Default for Style {
 impl Style {
     /// A stiff artist: little squash and stretch.
     pub fn stiff() -> Style {
-        Style { squash: 0.12, stretch: 0.05, anticipation: 0.03, bend: 0.05, ..Style::default() }
+        Style {
+            squash: 0.12,
+            stretch: 0.05,
+            anticipation: 0.03,
+            bend: 0.05,
+            ..Style::default()
+        }
     }
 
     /// A rubbery artist: strong squash, stretch and bend.
     pub fn rubbery() -> Style {
-        Style { squash: 0.45, stretch: 0.22, anticipation: 0.12, bend: 0.2, ..Style::default() }
+        Style {
+            squash: 0.45,
+            stretch: 0.22,
+            anticipation: 0.12,
+            bend: 0.2,
+            ..Style::default()
+        }
     }
 }
 
@@ -82,7 +94,10 @@ fn stretch_along(d: P, k: f64) -> [[f64; 2]; 2] {
 }
 
 fn mul(m: [[f64; 2]; 2], p: P) -> P {
-    [m[0][0] * p[0] + m[0][1] * p[1], m[1][0] * p[0] + m[1][1] * p[1]]
+    [
+        m[0][0] * p[0] + m[0][1] * p[1],
+        m[1][0] * p[0] + m[1][1] * p[1],
+    ]
 }
 
 /// The event of `body` nearest in time to `frame` (ties: the later one).
@@ -104,7 +119,11 @@ pub fn true_deformation(t: &Trajectory, body: usize, frame: usize, style: &Style
     let speed = (st.speed() / style.v_ref).min(2.0);
     let dir = [st.vel[0], st.vel[1]];
     let dl = dir[0].hypot(dir[1]);
-    let d = if dl > 1e-6 { [dir[0] / dl, dir[1] / dl] } else { [1.0, 0.0] };
+    let d = if dl > 1e-6 {
+        [dir[0] / dl, dir[1] / dl]
+    } else {
+        [1.0, 0.0]
+    };
     let mut lin = stretch_along(d, 1.0 + style.stretch * speed);
     let (mut n, mut g, mut amp, mut k_n) = ([0.0, -1.0], 0.0, 0.0, 1.0);
     if let Some(e) = nearest_event(&events, frame) {
@@ -128,7 +147,11 @@ pub fn true_deformation(t: &Trajectory, body: usize, frame: usize, style: &Style
     let twist = (style.twist * st.angvel).clamp(-0.15, 0.15);
     // Extent of the outline towards the obstacle (normalized), kept in contact.
     let outline = t.scene.bodies[body].outline_at([0.0, 0.0], st.angle, 64);
-    let reach = outline.iter().map(|p| -(p[0] * n[0] + p[1] * n[1])).fold(0.0, f64::max) / s_body;
+    let reach = outline
+        .iter()
+        .map(|p| -(p[0] * n[0] + p[1] * n[1]))
+        .fold(0.0, f64::max)
+        / s_body;
     let map0 = |u: P| {
         let (ut, un) = (u[0] * tan[0] + u[1] * tan[1], u[0] * n[0] + u[1] * n[1]);
         let un2 = un - bend * (ut * ut - 0.5);
@@ -138,10 +161,13 @@ pub fn true_deformation(t: &Trajectory, body: usize, frame: usize, style: &Style
     };
     // Keep the contact side on the obstacle: at the event frame on its surface, after
     // it on the rigid body's lowest point along the normal.
-    let lowest = outline.iter().map(|p| {
-        let q = map0([p[0] / s_body, p[1] / s_body]);
-        q[0] * n[0] + q[1] * n[1]
-    }).fold(f64::INFINITY, f64::min);
+    let lowest = outline
+        .iter()
+        .map(|p| {
+            let q = map0([p[0] / s_body, p[1] / s_body]);
+            q[0] * n[0] + q[1] * n[1]
+        })
+        .fold(f64::INFINITY, f64::min);
     let shift = match nearest_event(&events, frame) {
         Some(e) if e.frame == frame => {
             let at = t.contact_surface(e);
@@ -158,7 +184,9 @@ pub fn true_deformation(t: &Trajectory, body: usize, frame: usize, style: &Style
 
 /// The quadratic that `map` is (exact for a quadratic map), fitted on a 5×5 grid.
 pub fn fit_map(map: impl Fn(P) -> P) -> Quadratic {
-    let src: Vec<P> = (0..25).map(|i| [(i % 5) as f64 * 0.5 - 1.0, (i / 5) as f64 * 0.5 - 1.0]).collect();
+    let src: Vec<P> = (0..25)
+        .map(|i| [(i % 5) as f64 * 0.5 - 1.0, (i / 5) as f64 * 0.5 - 1.0])
+        .collect();
     let dst: Vec<P> = src.iter().map(|&u| map(u)).collect();
     Quadratic::fit(&src, &dst, None).expect("25 grid points fit a quadratic")
 }
@@ -174,7 +202,8 @@ pub fn wobbly_outline(t: &Trajectory, body: usize, frame: usize, style: &Style) 
         .iter()
         .map(|p| {
             let phi = p[1].atan2(p[0]);
-            let k = 1.0 + style.wobble * (style.lobes as f64 * phi + phase).sin() * (s / s.max(1.0));
+            let k =
+                1.0 + style.wobble * (style.lobes as f64 * phi + phase).sin() * (s / s.max(1.0));
             [p[0] * k, p[1] * k]
         })
         .collect()
@@ -230,29 +259,53 @@ pub fn draw(outline: &[P], size: [usize; 2], style: &Style, frame: usize, body: 
 
 /// Every body of every frame of `t` drawn in `style` at `size`, as exemplars of source
 /// `source` (the style pairs' drawings).
-pub fn draw_all(t: &Trajectory, source: usize, style: &Style, size: [usize; 2]) -> Vec<crate::analysis::Drawn> {
+pub fn draw_all(
+    t: &Trajectory,
+    source: usize,
+    style: &Style,
+    size: [usize; 2],
+) -> Vec<crate::analysis::Drawn> {
     use rayon::prelude::*;
-    let jobs: Vec<(usize, usize)> = (0..t.frames()).flat_map(|f| (0..t.bodies()).map(move |b| (f, b))).collect();
+    let jobs: Vec<(usize, usize)> = (0..t.frames())
+        .flat_map(|f| (0..t.bodies()).map(move |b| (f, b)))
+        .collect();
     jobs.par_iter()
         .map(|&(frame, body)| {
             let (outline, _) = stylized_outline(t, body, frame, style, size);
             let image = draw(&outline, size, style, frame, body);
-            crate::analysis::Drawn { source, frame, body, image, textured: None }
+            crate::analysis::Drawn {
+                source,
+                frame,
+                body,
+                image,
+                textured: None,
+            }
         })
         .collect()
 }
 
 /// The ground truth of a whole sequence: per frame, every body's drawing composited
 /// (darkest wins), and each body's true D (normalized frame) per frame.
-pub fn truth_frames(t: &Trajectory, style: &Style, size: [usize; 2]) -> (Vec<Raster>, Vec<Vec<Quadratic>>) {
+pub fn truth_frames(
+    t: &Trajectory,
+    style: &Style,
+    size: [usize; 2],
+) -> (Vec<Raster>, Vec<Vec<Quadratic>>) {
     let drawn = draw_all(t, 0, style, size);
     let mut frames = vec![Raster::filled(size[0], size[1], &[1.0]); t.frames()];
     for d in &drawn {
         let f = &mut frames[d.frame];
-        f.data.iter_mut().zip(&d.image.data).for_each(|(a, b)| *a = a.min(*b));
+        f.data
+            .iter_mut()
+            .zip(&d.image.data)
+            .for_each(|(a, b)| *a = a.min(*b));
     }
     let ds = (0..t.frames())
-        .map(|f| (0..t.bodies()).map(|b| true_deformation(t, b, f, style)).collect())
+        .map(|f| {
+            (0..t.bodies())
+                .map(|b| true_deformation(t, b, f, style))
+                .collect()
+        })
         .collect();
     (frames, ds)
 }

@@ -45,15 +45,35 @@ pub fn subsequences(t: &Trajectory, body: usize) -> Vec<SubSeq> {
     let mut keys: Vec<usize> = t.body_events(body).iter().map(|e| e.frame).collect();
     keys.dedup();
     if keys.is_empty() {
-        return vec![SubSeq { body, key: (n - 1) / 2, start: 0, end: n - 1, event: false }];
+        return vec![SubSeq {
+            body,
+            key: (n - 1) / 2,
+            start: 0,
+            end: n - 1,
+            event: false,
+        }];
     }
     let m = keys.len();
     (0..m)
         .map(|i| {
             let k = keys[i];
-            let start = if i == 0 { 0 } else { k - (2 * (k - keys[i - 1]) + 1) / 3 };
-            let end = if i + 1 == m { n - 1 } else { k + (2 * (keys[i + 1] - k) + 1) / 3 };
-            SubSeq { body, key: k, start, end, event: true }
+            let start = if i == 0 {
+                0
+            } else {
+                k - (2 * (k - keys[i - 1]) + 1) / 3
+            };
+            let end = if i + 1 == m {
+                n - 1
+            } else {
+                k + (2 * (keys[i + 1] - k) + 1) / 3
+            };
+            SubSeq {
+                body,
+                key: k,
+                start,
+                end,
+                event: true,
+            }
         })
         .collect()
 }
@@ -62,7 +82,9 @@ pub fn subsequences(t: &Trajectory, body: usize) -> Vec<SubSeq> {
 /// covering it and their weights. In the overlap of i and i + 1 (M frames), frame f at
 /// τ = end_i − f + ½ frames from the overlap's end weighs w_i = τ/M and w_{i+1} = 1 − τ/M.
 pub fn stitch_weights(subs: &[SubSeq], frame: usize) -> Vec<(usize, f64)> {
-    let cover: Vec<usize> = (0..subs.len()).filter(|&i| subs[i].contains(frame)).collect();
+    let cover: Vec<usize> = (0..subs.len())
+        .filter(|&i| subs[i].contains(frame))
+        .collect();
     match cover.as_slice() {
         [i, j] => {
             let m = (subs[*i].end + 1 - subs[*j].start) as f64;
@@ -71,7 +93,10 @@ pub fn stitch_weights(subs: &[SubSeq], frame: usize) -> Vec<(usize, f64)> {
             vec![(*i, w), (*j, 1.0 - w)]
         }
         [i] => vec![(*i, 1.0)],
-        _ => cover.iter().map(|&i| (i, 1.0 / cover.len() as f64)).collect(),
+        _ => cover
+            .iter()
+            .map(|&i| (i, 1.0 / cover.len() as f64))
+            .collect(),
     }
 }
 
@@ -110,15 +135,27 @@ pub fn half_lengths(t: &Trajectory, s: &SubSeq) -> [f64; 2] {
 
 /// The state interpolated at arc distance `d` along a path from `arc`.
 fn sample(t: &Trajectory, body: usize, path: &[(usize, f64)], d: f64) -> (P, f64, f64) {
-    let i = path.iter().position(|x| x.1 >= d).unwrap_or(path.len() - 1).max(1).min(path.len() - 1);
+    let i = path
+        .iter()
+        .position(|x| x.1 >= d)
+        .unwrap_or(path.len() - 1)
+        .max(1)
+        .min(path.len() - 1);
     let (f0, l0) = path[i.saturating_sub(1)];
     let (f1, l1) = path[i];
-    let w = if l1 > l0 { ((d - l0) / (l1 - l0)).clamp(0.0, 1.0) } else { 0.0 };
+    let w = if l1 > l0 {
+        ((d - l0) / (l1 - l0)).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let (a, b) = (t.state(f0, body), t.state(f1, body));
     if path.len() == 1 {
         return (a.vel, a.dir, a.rot);
     }
-    let vel = [a.vel[0] + w * (b.vel[0] - a.vel[0]), a.vel[1] + w * (b.vel[1] - a.vel[1])];
+    let vel = [
+        a.vel[0] + w * (b.vel[0] - a.vel[0]),
+        a.vel[1] + w * (b.vel[1] - a.vel[1]),
+    ];
     let dir = wrap(a.dir + w * wrap(b.dir - a.dir));
     let rot = wrap(a.rot + w * wrap(b.rot - a.rot));
     (vel, dir, rot)
@@ -130,7 +167,10 @@ pub fn descriptor(t: &Trajectory, s: &SubSeq, n: usize, step: [f64; 2]) -> Descr
     let before = arc(t, s.body, s.key, s.start);
     let after = arc(t, s.body, s.key, s.end);
     let h = n / 2;
-    let mut samples: Vec<(P, f64, f64)> = (1..=h).rev().map(|j| sample(t, s.body, &before, j as f64 * step[0])).collect();
+    let mut samples: Vec<(P, f64, f64)> = (1..=h)
+        .rev()
+        .map(|j| sample(t, s.body, &before, j as f64 * step[0]))
+        .collect();
     samples.extend((0..n - h).map(|j| sample(t, s.body, &after, j as f64 * step[1])));
     let mean_speed = samples.iter().map(|x| x.0[0].hypot(x.0[1])).sum::<f64>() / n as f64;
     Descriptor {
@@ -145,7 +185,10 @@ pub fn descriptor(t: &Trajectory, s: &SubSeq, n: usize, step: [f64; 2]) -> Descr
 /// `n/2` (the longer one is trimmed).
 pub fn common_steps(a: [f64; 2], b: [f64; 2], n: usize) -> [f64; 2] {
     let h = (n / 2).max(1) as f64;
-    [a[0].min(b[0]) / h, a[1].min(b[1]) / (n - n / 2).max(1) as f64]
+    [
+        a[0].min(b[0]) / h,
+        a[1].min(b[1]) / (n - n / 2).max(1) as f64,
+    ]
 }
 
 /// Weights of the matching metric (§5.2 Eq. 3, §7: 1, 1, 50).
@@ -160,7 +203,12 @@ pub struct Lambdas {
 
 impl Default for Lambdas {
     fn default() -> Self {
-        Lambdas { vel: 1.0, dir: 1.0, rot: 50.0, vel_unit: 100.0 }
+        Lambdas {
+            vel: 1.0,
+            dir: 1.0,
+            rot: 50.0,
+            vel_unit: 100.0,
+        }
     }
 }
 
@@ -174,11 +222,20 @@ pub fn diff(s: &Descriptor, t: &Descriptor, l: &Lambdas, symmetry: u32) -> f64 {
         .zip(&t.vel)
         .map(|(a, b)| ((a[0] - b[0]) / u).powi(2) + ((a[1] - b[1]) / u).powi(2))
         .sum();
-    let dir: f64 = s.dir.iter().zip(&t.dir).map(|(a, b)| angle_diff(*a, *b, 1).powi(2)).sum();
+    let dir: f64 = s
+        .dir
+        .iter()
+        .zip(&t.dir)
+        .map(|(a, b)| angle_diff(*a, *b, 1).powi(2))
+        .sum();
     let rot: f64 = if symmetry == 0 {
         0.0
     } else {
-        s.rot.iter().zip(&t.rot).map(|(a, b)| angle_diff(*a, *b, symmetry).powi(2)).sum()
+        s.rot
+            .iter()
+            .zip(&t.rot)
+            .map(|(a, b)| angle_diff(*a, *b, symmetry).powi(2))
+            .sum()
     };
     l.vel * vel + l.dir * dir + l.rot * rot
 }

@@ -17,7 +17,9 @@ use crate::analysis::{Analysed, Drawn};
 use crate::augment::{augmentations, Augment};
 use crate::error::RigidError;
 use crate::geom::{angle_diff, P};
-use crate::matching::{nearest_exemplar, neighbours, source_frame, source_subsequences, MatchParams, Neighbour};
+use crate::matching::{
+    nearest_exemplar, neighbours, source_frame, source_subsequences, MatchParams, Neighbour,
+};
 use crate::render;
 use crate::style::resample_closed;
 use crate::subseq::{stitch_weights, subsequences, SubSeq};
@@ -53,7 +55,10 @@ impl Default for SynthParams {
             contact: true,
             residual: true,
             line_width: 2.5,
-            dense: DenseParams { levels: 3, ..DenseParams::default() },
+            dense: DenseParams {
+                levels: 3,
+                ..DenseParams::default()
+            },
         }
     }
 }
@@ -104,15 +109,27 @@ pub struct Synthesis {
 }
 
 /// Per target body, its sub-sequences and their neighbours.
-pub fn plan_matches(target: &Trajectory, db: &Database, p: &SynthParams) -> Vec<Vec<(SubSeq, Vec<Neighbour>)>> {
+pub fn plan_matches(
+    target: &Trajectory,
+    db: &Database,
+    p: &SynthParams,
+) -> Vec<Vec<(SubSeq, Vec<Neighbour>)>> {
     let subs = source_subsequences(db.sources, db.analysed);
-    let augs = if p.augment { augmentations(target, &p.scales, p.flip) } else { vec![Augment::IDENTITY] };
+    let augs = if p.augment {
+        augmentations(target, &p.scales, p.flip)
+    } else {
+        vec![Augment::IDENTITY]
+    };
     (0..target.bodies())
         .map(|b| {
             subsequences(target, b)
                 .into_iter()
                 .map(|t| {
-                    let n = if subs.is_empty() { Vec::new() } else { neighbours(target, &t, db.sources, &subs, &augs, &p.matching) };
+                    let n = if subs.is_empty() {
+                        Vec::new()
+                    } else {
+                        neighbours(target, &t, db.sources, &subs, &augs, &p.matching)
+                    };
                     (t, n)
                 })
                 .collect()
@@ -132,7 +149,9 @@ fn sub_deformation(
     for n in ns {
         let sub = n.sub();
         let fs = source_frame(tsub, &sub, f);
-        let Some(e) = nearest_exemplar(db.analysed, n.source, &sub, fs) else { continue };
+        let Some(e) = nearest_exemplar(db.analysed, n.source, &sub, fs) else {
+            continue;
+        };
         ds.push(n.augment().deformation(&db.analysed[e].d));
         used.push((*n, e));
     }
@@ -140,7 +159,10 @@ fn sub_deformation(
         return Ok((Quadratic::identity(), used));
     }
     let w: Vec<f64> = used.iter().map(|(n, _)| n.weight).collect();
-    let blended = polar::blend(&ds, &w).map_err(|e| RigidError::Register { what: format!("blend at frame {f}"), source: e })?;
+    let blended = polar::blend(&ds, &w).map_err(|e| RigidError::Register {
+        what: format!("blend at frame {f}"),
+        source: e,
+    })?;
     let xi: f64 = used.iter().map(|(n, _)| n.weight * n.xi).sum();
     Ok((damp(&blended, xi), used))
 }
@@ -182,8 +204,13 @@ pub fn plan_frame(
             weight: n.weight * w,
         }));
     }
-    let dn = if ds.len() == 1 { ds[0] } else {
-        polar::blend(&ds, &ws).map_err(|e| RigidError::Register { what: format!("stitch at frame {f}"), source: e })?
+    let dn = if ds.len() == 1 {
+        ds[0]
+    } else {
+        polar::blend(&ds, &ws).map_err(|e| RigidError::Register {
+            what: format!("stitch at frame {f}"),
+            source: e,
+        })?
     };
     let k = render::scale(target, size);
     let st = target.state(f, body);
@@ -204,12 +231,29 @@ pub fn plan_frame(
             d_pix.d[1][5] += shift * n[1];
         }
     }
-    Ok(BodyPlan { d_pix, row: Row { frame: f, body, neighbours, contact_shift: shift } })
+    Ok(BodyPlan {
+        d_pix,
+        row: Row {
+            frame: f,
+            body,
+            neighbours,
+            contact_shift: shift,
+        },
+    })
 }
 
 /// The rigid proxy outline of `body` at `f` (every ≈ 2 px) deformed by `d`.
-pub fn deformed_outline(t: &Trajectory, body: usize, f: usize, size: [usize; 2], d: &Quadratic) -> Vec<P> {
-    resample_closed(&render::body_outline(t, f, body, size), 2.0).into_iter().map(|q| d.apply(q)).collect()
+pub fn deformed_outline(
+    t: &Trajectory,
+    body: usize,
+    f: usize,
+    size: [usize; 2],
+    d: &Quadratic,
+) -> Vec<P> {
+    resample_closed(&render::body_outline(t, f, body, size), 2.0)
+        .into_iter()
+        .map(|q| d.apply(q))
+        .collect()
 }
 
 /// A square patch around a body: its top-left pixel and side.
@@ -224,10 +268,19 @@ fn patch_of(t: &Trajectory, body: usize, f: usize, size: [usize; 2], d: &Quadrat
     let k = render::scale(t, size);
     let st = t.state(f, body);
     let s = t.scene.bodies[body].scale() * k;
-    let stretch = d.affine().iter().flatten().map(|v| v.abs()).fold(1.0, f64::max);
+    let stretch = d
+        .affine()
+        .iter()
+        .flatten()
+        .map(|v| v.abs())
+        .fold(1.0, f64::max);
     let half = (1.5 * s * stretch).ceil() as i64 + 6;
     let c = d.apply([st.pos[0] * k, st.pos[1] * k]);
-    Patch { x0: c[0].round() as i64 - half, y0: c[1].round() as i64 - half, side: 2 * half as usize + 1 }
+    Patch {
+        x0: c[0].round() as i64 - half,
+        y0: c[1].round() as i64 - half,
+        side: 2 * half as usize + 1,
+    }
 }
 
 /// White where outside the image, else bilinear.
@@ -240,31 +293,49 @@ fn sample_white(img: &Raster, x: f64, y: f64) -> f32 {
     px[0]
 }
 
+/// Which body of which frame of which target, at what output size.
+#[derive(Clone, Copy)]
+struct At<'a> {
+    t: &'a Trajectory,
+    body: usize,
+    f: usize,
+    size: [usize; 2],
+}
+
 /// One neighbour's exemplar carried into the target patch: target pixel p' → D̂⁻¹ → the
 /// rigid target frame → the (un-augmented, re-oriented) source body frame → D_s → the
 /// exemplar (one resampling).
-fn carried(t: &Trajectory, body: usize, f: usize, size: [usize; 2], plan: &BodyPlan, rn: &RowNeighbour, db: &Database, inv: &[Option<P>], patch: Patch) -> Raster {
+fn carried(at: At, rn: &RowNeighbour, db: &Database, inv: &[Option<P>], patch: Patch) -> Raster {
+    let At { t, body, f, size } = at;
     let k = render::scale(t, size);
     let st = t.state(f, body);
-    let (ct, s_t) = ([st.pos[0] * k, st.pos[1] * k], t.scene.bodies[body].scale() * k);
+    let (ct, s_t) = (
+        [st.pos[0] * k, st.pos[1] * k],
+        t.scene.bodies[body].scale() * k,
+    );
     let a = &db.analysed[rn.exemplar];
     let d = &db.drawn[rn.exemplar];
     let src = &db.sources[a.source];
     let ss = src.state(a.frame, a.body);
     let ks = render::scale(src, [d.image.width, d.image.height]);
-    let (cs, s_s) = ([ss.pos[0] * ks, ss.pos[1] * ks], src.scene.bodies[a.body].scale() * ks);
+    let (cs, s_s) = (
+        [ss.pos[0] * ks, ss.pos[1] * ks],
+        src.scene.bodies[a.body].scale() * ks,
+    );
     let aug = rn.n.augment();
     let sym = t.scene.bodies[body].symmetry().max(1);
     let delta = angle_diff(aug.body_angle(ss.angle), st.angle, sym);
     let (sn, cn) = delta.sin_cos();
     let gi = aug.inverse_linear();
     let img = d.textured.as_ref().unwrap_or(&d.image);
-    let _ = plan;
     Raster::from_fn(patch.side, patch.side, 1, |x, y, px| {
         px[0] = inv[y * patch.side + x].map_or(1.0, |q| {
             let u = [(q[0] - ct[0]) / s_t, (q[1] - ct[1]) / s_t];
             let ua = [cn * u[0] - sn * u[1], sn * u[0] + cn * u[1]];
-            let us = [gi[0][0] * ua[0] + gi[0][1] * ua[1], gi[1][0] * ua[0] + gi[1][1] * ua[1]];
+            let us = [
+                gi[0][0] * ua[0] + gi[0][1] * ua[1],
+                gi[1][0] * ua[0] + gi[1][1] * ua[1],
+            ];
             let e = a.d_pix.apply([cs[0] + s_s * us[0], cs[1] + s_s * us[1]]);
             sample_white(img, e[0], e[1])
         });
@@ -272,38 +343,81 @@ fn carried(t: &Trajectory, body: usize, f: usize, size: [usize; 2], plan: &BodyP
 }
 
 /// D + R of one body at one frame: a patch and where it goes.
-fn residual_patch(t: &Trajectory, body: usize, f: usize, size: [usize; 2], plan: &BodyPlan, db: &Database, p: &SynthParams) -> Result<(Raster, Patch), RigidError> {
+fn residual_patch(
+    t: &Trajectory,
+    body: usize,
+    f: usize,
+    size: [usize; 2],
+    plan: &BodyPlan,
+    db: &Database,
+    p: &SynthParams,
+) -> Result<(Raster, Patch), RigidError> {
     let patch = patch_of(t, body, f, size, &plan.d_pix);
     let inv: Vec<Option<P>> = (0..patch.side * patch.side)
         .map(|i| {
-            let q = [(patch.x0 + (i % patch.side) as i64) as f64, (patch.y0 + (i / patch.side) as i64) as f64];
+            let q = [
+                (patch.x0 + (i % patch.side) as i64) as f64,
+                (patch.y0 + (i / patch.side) as i64) as f64,
+            ];
             plan.d_pix.inverse_point(q, NewtonOptions::default())
         })
         .collect();
-    let mut ns: Vec<&RowNeighbour> = plan.row.neighbours.iter().filter(|n| n.weight > 0.0).collect();
+    let mut ns: Vec<&RowNeighbour> = plan
+        .row
+        .neighbours
+        .iter()
+        .filter(|n| n.weight > 0.0)
+        .collect();
     ns.sort_by(|a, b| b.weight.total_cmp(&a.weight));
     ns.truncate(p.matching.k.max(1));
     if ns.is_empty() {
         let outline = deformed_outline(t, body, f, size, &plan.d_pix);
-        let shifted: Vec<P> = outline.iter().map(|q| [q[0] - patch.x0 as f64, q[1] - patch.y0 as f64]).collect();
-        return Ok((render::ink(patch.side, patch.side, &[render::closed(&shifted)], p.line_width), patch));
+        let shifted: Vec<P> = outline
+            .iter()
+            .map(|q| [q[0] - patch.x0 as f64, q[1] - patch.y0 as f64])
+            .collect();
+        return Ok((
+            render::ink(
+                patch.side,
+                patch.side,
+                &[render::closed(&shifted)],
+                p.line_width,
+            ),
+            patch,
+        ));
     }
-    let images: Vec<Raster> = ns.iter().map(|rn| carried(t, body, f, size, plan, rn, db, &inv, patch)).collect();
+    let images: Vec<Raster> = ns
+        .iter()
+        .map(|rn| carried(At { t, body, f, size }, rn, db, &inv, patch))
+        .collect();
     let w: Vec<f64> = ns.iter().map(|n| n.weight).collect();
     if images.len() == 1 {
-        return Ok((images.into_iter().next().unwrap_or_else(|| Raster::new(1, 1, 1)), patch));
+        return Ok((
+            images
+                .into_iter()
+                .next()
+                .unwrap_or_else(|| Raster::new(1, 1, 1)),
+            patch,
+        ));
     }
-    let reg = |e: inkgraph_register::RegisterError| RigidError::Register { what: format!("residual morph of body {body} at frame {f}"), source: e };
+    let reg = |e: inkgraph_register::RegisterError| RigidError::Register {
+        what: format!("residual morph of body {body} at frame {f}"),
+        source: e,
+    };
     let kk = images.len();
     let mut fields = vec![vec![None; kk]; kk];
     for i in 0..kk {
         for j in 0..kk {
             if i != j {
-                fields[i][j] = Some(register_dense(&images[i], &images[j], None, &p.dense).map_err(reg)?);
+                fields[i][j] =
+                    Some(register_dense(&images[i], &images[j], None, &p.dense).map_err(reg)?);
             }
         }
     }
-    Ok((nway_morph(&images, &fields, &w, &MorphParams::default()).map_err(reg)?, patch))
+    Ok((
+        nway_morph(&images, &fields, &w, &MorphParams::default()).map_err(reg)?,
+        patch,
+    ))
 }
 
 /// Darkens `frame` by `patch` placed at its position.
@@ -319,14 +433,26 @@ fn composite(frame: &mut Raster, patch: &Raster, at: Patch) {
     }
 }
 
+/// One synthesized frame: D only, D + R, the rows of its bodies.
+type FrameOut = (Raster, Raster, Vec<Row>);
+
 /// Synthesizes every frame of `target` at `size`.
-pub fn synthesize(target: &Trajectory, db: &Database, size: [usize; 2], p: &SynthParams) -> Result<Synthesis, RigidError> {
+pub fn synthesize(
+    target: &Trajectory,
+    db: &Database,
+    size: [usize; 2],
+    p: &SynthParams,
+) -> Result<Synthesis, RigidError> {
     let matches = plan_matches(target, db, p);
-    let frames: Vec<Result<(Raster, Raster, Vec<Row>), RigidError>> = (0..target.frames())
+    let frames: Vec<Result<FrameOut, RigidError>> = (0..target.frames())
         .into_par_iter()
         .map(|f| synth_frame(target, db, &matches, f, size, p))
         .collect();
-    let mut out = Synthesis { d_only: Vec::new(), d_r: Vec::new(), rows: Vec::new() };
+    let mut out = Synthesis {
+        d_only: Vec::new(),
+        d_r: Vec::new(),
+        rows: Vec::new(),
+    };
     for r in frames {
         let (a, b, rows) = r?;
         out.d_only.push(a);
@@ -336,7 +462,14 @@ pub fn synthesize(target: &Trajectory, db: &Database, size: [usize; 2], p: &Synt
     Ok(out)
 }
 
-fn synth_frame(target: &Trajectory, db: &Database, matches: &[Vec<(SubSeq, Vec<Neighbour>)>], f: usize, size: [usize; 2], p: &SynthParams) -> Result<(Raster, Raster, Vec<Row>), RigidError> {
+fn synth_frame(
+    target: &Trajectory,
+    db: &Database,
+    matches: &[Vec<(SubSeq, Vec<Neighbour>)>],
+    f: usize,
+    size: [usize; 2],
+    p: &SynthParams,
+) -> Result<(Raster, Raster, Vec<Row>), RigidError> {
     let mut d_only = Raster::filled(size[0], size[1], &[1.0]);
     let mut d_r = d_only.clone();
     let mut rows = Vec::new();
@@ -344,7 +477,11 @@ fn synth_frame(target: &Trajectory, db: &Database, matches: &[Vec<(SubSeq, Vec<N
         let plan = plan_frame(target, body, subs, db, f, size, p)?;
         let outline = deformed_outline(target, body, f, size, &plan.d_pix);
         let line = render::ink(size[0], size[1], &[render::closed(&outline)], p.line_width);
-        d_only.data.iter_mut().zip(&line.data).for_each(|(a, b)| *a = a.min(*b));
+        d_only
+            .data
+            .iter_mut()
+            .zip(&line.data)
+            .for_each(|(a, b)| *a = a.min(*b));
         if p.residual {
             let (patch, at) = residual_patch(target, body, f, size, &plan, db, p)?;
             composite(&mut d_r, &patch, at);

@@ -86,14 +86,20 @@ impl Trajectory {
 
     /// The events of one body, in frame order.
     pub fn body_events(&self, body: usize) -> Vec<Event> {
-        self.events.iter().filter(|e| e.body == body).copied().collect()
+        self.events
+            .iter()
+            .filter(|e| e.body == body)
+            .copied()
+            .collect()
     }
 
     /// Where the drawing must touch at a contact: the obstacle's surface nearest to the
     /// contact point (the solver's point lies on the penetrating body), or the point itself
     /// between two bodies.
     pub fn contact_surface(&self, e: &Event) -> P {
-        let Other::Obstacle(k) = e.other else { return e.point };
+        let Other::Obstacle(k) = e.other else {
+            return e.point;
+        };
         let line = &self.scene.obstacles[k].points;
         line.windows(2)
             .map(|s| closest_on_segment(e.point, s[0], s[1]))
@@ -141,7 +147,10 @@ fn dist(a: &P, b: &P) -> f64 {
 fn closest_on_segment(p: P, a: P, b: P) -> P {
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     let l2 = dx * dx + dy * dy;
-    let t = if l2 > 0.0 { (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / l2).clamp(0.0, 1.0) } else { 0.0 };
+    let t = if l2 > 0.0 {
+        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     [a[0] + t * dx, a[1] + t * dy]
 }
-

@@ -17,11 +17,23 @@ fn ball(pos: [f64; 2], vel: [f64; 2], r: f64) -> Body {
 }
 
 fn scene(bodies: Vec<Body>, obstacles: Vec<Obstacle>, frames: usize) -> Scene {
-    Scene { bodies, obstacles, gravity: [0.0, 600.0], fps: 24.0, substeps: 8, frames, size: [256, 256] }
+    Scene {
+        bodies,
+        obstacles,
+        gravity: [0.0, 600.0],
+        fps: 24.0,
+        substeps: 8,
+        frames,
+        size: [256, 256],
+    }
 }
 
 fn ground(y: f64) -> Obstacle {
-    Obstacle { points: vec![[-1000.0, y], [1256.0, y]], restitution: 0.5, friction: 0.5 }
+    Obstacle {
+        points: vec![[-1000.0, y], [1256.0, y]],
+        restitution: 0.5,
+        friction: 0.5,
+    }
 }
 
 #[test]
@@ -34,7 +46,11 @@ fn free_fall_follows_the_parabola() {
         let y = 20.0 - 100.0 * time + 0.5 * 600.0 * time * time;
         // Symplectic Euler at dt = 1/192 s: error ≤ g·dt·t/2.
         let tol = 600.0 / 192.0 * time;
-        assert!((st.pos[1] - y).abs() <= tol, "frame {f}: {} vs {y}", st.pos[1]);
+        assert!(
+            (st.pos[1] - y).abs() <= tol,
+            "frame {f}: {} vs {y}",
+            st.pos[1]
+        );
         assert!((st.pos[0] - (128.0 + 50.0 * time)).abs() < 0.01);
         assert!((st.vel[1] - (-100.0 + 600.0 * time)).abs() < 0.1);
         // δ is the velocity's direction, α = angle − δ.
@@ -47,16 +63,32 @@ fn free_fall_follows_the_parabola() {
 #[test]
 fn a_dropped_ball_hits_the_ground_once_at_the_predicted_frame() {
     // Drop 100 px onto the ground: contact after sqrt(2·100/600) = 0.577 s = frame 13.9.
-    let s = scene(vec![ball([128.0, 100.0], [0.0, 0.0], 20.0)], vec![ground(220.0)], 20);
+    let s = scene(
+        vec![ball([128.0, 100.0], [0.0, 0.0], 20.0)],
+        vec![ground(220.0)],
+        20,
+    );
     let t = simulate(&s, &EventOptions::default()).unwrap();
     assert_eq!(t.events.len(), 1, "{:?}", t.events);
     let e = t.events[0];
     assert!((14..=15).contains(&e.frame), "frame {}", e.frame);
     assert_eq!((e.body, e.other), (0, Other::Obstacle(0)));
-    assert!(e.normal[1] < -0.99, "normal {:?} should point up into the ball", e.normal);
-    assert!((e.point[1] - 220.0).abs() < 1.5 && (e.point[0] - 128.0).abs() < 1.5, "{:?}", e.point);
+    assert!(
+        e.normal[1] < -0.99,
+        "normal {:?} should point up into the ball",
+        e.normal
+    );
+    assert!(
+        (e.point[1] - 220.0).abs() < 1.5 && (e.point[0] - 128.0).abs() < 1.5,
+        "{:?}",
+        e.point
+    );
     let v = (2.0f64 * 600.0 * 100.0).sqrt();
-    assert!((e.approach - v).abs() < 0.1 * v, "approach {} vs {v}", e.approach);
+    assert!(
+        (e.approach - v).abs() < 0.1 * v,
+        "approach {} vs {v}",
+        e.approach
+    );
     assert!(e.impulse > 0.0);
     // After the bounce it moves up.
     assert!(t.state(e.frame + 1, 0).vel[1] < 0.0);
@@ -72,7 +104,12 @@ fn two_bodies_colliding_give_one_event_each_with_opposite_normals() {
     assert_eq!(t.events.len(), 2, "{:?}", t.events);
     let (e0, e1) = (t.events[0], t.events[1]);
     assert_eq!((e0.other, e1.other), (Other::Body(1), Other::Body(0)));
-    assert!(e0.normal[0] < -0.99 && e1.normal[0] > 0.99, "{:?} {:?}", e0.normal, e1.normal);
+    assert!(
+        e0.normal[0] < -0.99 && e1.normal[0] > 0.99,
+        "{:?} {:?}",
+        e0.normal,
+        e1.normal
+    );
 }
 
 #[test]
@@ -93,31 +130,59 @@ fn the_same_scene_gives_the_same_bytes() {
     let mut b = ball([100.0, 60.0], [80.0, 0.0], 12.0);
     b.angvel = 3.0;
     let mut bx = ball([170.0, 90.0], [-40.0, 0.0], 1.0);
-    bx.shape = Shape::Polygon { points: vec![[0.0, 0.0], [24.0, 0.0], [30.0, 18.0], [6.0, 22.0]] };
-    let ramp = Obstacle { points: vec![[0.0, 170.0], [256.0, 230.0]], restitution: 0.3, friction: 0.6 };
+    bx.shape = Shape::Polygon {
+        points: vec![[0.0, 0.0], [24.0, 0.0], [30.0, 18.0], [6.0, 22.0]],
+    };
+    let ramp = Obstacle {
+        points: vec![[0.0, 170.0], [256.0, 230.0]],
+        restitution: 0.3,
+        friction: 0.6,
+    };
     let s = scene(vec![b, bx], vec![ramp, ground(250.0)], 60);
     let a = simulate(&s, &EventOptions::default()).unwrap();
     let b = simulate(&s, &EventOptions::default()).unwrap();
     assert_eq!(a.to_ron(), b.to_ron());
     assert!(!a.events.is_empty());
-    assert_eq!(inkgraph_rigid::Trajectory::from_ron(&a.to_ron()).unwrap(), a);
+    assert_eq!(
+        inkgraph_rigid::Trajectory::from_ron(&a.to_ron()).unwrap(),
+        a
+    );
 }
 
 #[test]
 fn overlapping_bodies_at_frame_zero_are_refused_naming_both() {
-    let s = scene(vec![ball([100.0, 100.0], [0.0; 2], 20.0), ball([130.0, 100.0], [0.0; 2], 20.0)], vec![], 5);
+    let s = scene(
+        vec![
+            ball([100.0, 100.0], [0.0; 2], 20.0),
+            ball([130.0, 100.0], [0.0; 2], 20.0),
+        ],
+        vec![],
+        5,
+    );
     let e = simulate(&s, &EventOptions::default()).unwrap_err();
     assert!(matches!(e, RigidError::Overlap { a: 0, .. }), "{e}");
-    assert!(e.to_string().contains("bodies[0] and bodies[1] overlap"), "{e}");
-    let s = scene(vec![ball([100.0, 100.0], [0.0; 2], 20.0)], vec![ground(110.0)], 5);
+    assert!(
+        e.to_string().contains("bodies[0] and bodies[1] overlap"),
+        "{e}"
+    );
+    let s = scene(
+        vec![ball([100.0, 100.0], [0.0; 2], 20.0)],
+        vec![ground(110.0)],
+        5,
+    );
     let e = simulate(&s, &EventOptions::default()).unwrap_err();
-    assert!(e.to_string().contains("bodies[0] and obstacles[0] overlap"), "{e}");
+    assert!(
+        e.to_string().contains("bodies[0] and obstacles[0] overlap"),
+        "{e}"
+    );
 }
 
 #[test]
 fn a_non_convex_polygon_is_refused_naming_the_body_and_vertex() {
     let mut b = ball([100.0, 100.0], [0.0; 2], 1.0);
-    b.shape = Shape::Polygon { points: vec![[0.0, 0.0], [20.0, 10.0], [40.0, 0.0], [20.0, 30.0]] };
+    b.shape = Shape::Polygon {
+        points: vec![[0.0, 0.0], [20.0, 10.0], [40.0, 0.0], [20.0, 30.0]],
+    };
     let s = scene(vec![ball([30.0, 30.0], [0.0; 2], 5.0), b], vec![], 5);
     let e = simulate(&s, &EventOptions::default()).unwrap_err();
     assert_eq!(e, RigidError::NonConvex { body: 1, vertex: 1 });
@@ -131,7 +196,10 @@ fn scene_ron_round_trips_and_reports_bad_values() {
     assert_eq!((s.fps, s.substeps, s.gravity), (24.0, 8, [0.0, 600.0]));
     assert_eq!(Scene::from_ron(&s.to_ron()).unwrap(), s);
     let bad = text.replace("radius: 10.0", "radius: -1.0");
-    assert!(Scene::from_ron(&bad).unwrap_err().to_string().starts_with("bodies[0].radius"));
+    assert!(Scene::from_ron(&bad)
+        .unwrap_err()
+        .to_string()
+        .starts_with("bodies[0].radius"));
     let e = Scene::from_ron("(bodies: [], frames: )").unwrap_err();
     assert!(e.to_string().contains("1:"), "position in {e}");
 }

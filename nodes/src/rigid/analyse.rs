@@ -31,16 +31,32 @@ struct Record {
 /// state at that frame, the drawing.
 fn item_key(t: &Trajectory, d: &Drawn, method: MethodKind) -> Vec<u8> {
     let mut k = Vec::new();
-    k.extend_from_slice(format!("{method:?}|{:?}|{:?}|{:?}|", t.scene.bodies[d.body], t.scene.size, t.state(d.frame, d.body)).as_bytes());
+    k.extend_from_slice(
+        format!(
+            "{method:?}|{:?}|{:?}|{:?}|",
+            t.scene.bodies[d.body],
+            t.scene.size,
+            t.state(d.frame, d.body)
+        )
+        .as_bytes(),
+    );
     k.extend_from_slice(&(d.image.width as u64).to_le_bytes());
     k.extend_from_slice(&(d.image.height as u64).to_le_bytes());
-    d.image.data.iter().for_each(|v| k.extend_from_slice(&v.to_bits().to_le_bytes()));
+    d.image
+        .data
+        .iter()
+        .for_each(|v| k.extend_from_slice(&v.to_bits().to_le_bytes()));
     k
 }
 
 /// Registers every exemplar (in parallel; each one memoized on its own bytes, so adding
 /// one drawing re-registers that drawing alone).
-fn analyse_all(ctx: &RunCtx, pairs: &StylePairs, p: &AnalysisParams, kind: MethodKind) -> Result<Vec<Analysed>, NodeError> {
+fn analyse_all(
+    ctx: &RunCtx,
+    pairs: &StylePairs,
+    p: &AnalysisParams,
+    kind: MethodKind,
+) -> Result<Vec<Analysed>, NodeError> {
     pairs
         .drawn
         .par_iter()
@@ -48,14 +64,34 @@ fn analyse_all(ctx: &RunCtx, pairs: &StylePairs, p: &AnalysisParams, kind: Metho
         .map(|(i, d)| {
             let t = &pairs.sources[d.source];
             let size = [d.image.width, d.image.height];
-            let expect = [size[0], (size[0] as f64 * t.scene.size[1] as f64 / t.scene.size[0] as f64).round() as usize];
-            analysis::check(t, d, expect, &format!("exemplar {i} (source {}, frame {}, body {})", d.source, d.frame, d.body))
-                .map_err(|e| NodeError::input("pairs", e))?;
+            let expect = [
+                size[0],
+                (size[0] as f64 * t.scene.size[1] as f64 / t.scene.size[0] as f64).round() as usize,
+            ];
+            analysis::check(
+                t,
+                d,
+                expect,
+                &format!(
+                    "exemplar {i} (source {}, frame {}, body {})",
+                    d.source, d.frame, d.body
+                ),
+            )
+            .map_err(|e| NodeError::input("pairs", e))?;
             let r = ctx.memo("rigid.exemplar", &item_key(t, d, kind), || {
                 let a = analysis::analyse(t, d, p).map_err(|e| NodeError::input("pairs", e))?;
-                Ok(Record { d_pix: a.d_pix.d, d: a.d.d })
+                Ok(Record {
+                    d_pix: a.d_pix.d,
+                    d: a.d.d,
+                })
             })?;
-            Ok(Analysed { source: d.source, frame: d.frame, body: d.body, d_pix: Quadratic { d: r.d_pix }, d: Quadratic { d: r.d } })
+            Ok(Analysed {
+                source: d.source,
+                frame: d.frame,
+                body: d.body,
+                d_pix: Quadratic { d: r.d_pix },
+                d: Quadratic { d: r.d },
+            })
         })
         .collect()
 }

@@ -11,7 +11,11 @@ use super::{read_frames, CITE};
 fn sheet(columns: &[Vec<Raster>], step: usize) -> Raster {
     let rows: Vec<Raster> = (0..columns[0].len())
         .step_by(step.max(1))
-        .map(|f| inkgraph_register::picture::strip(&columns.iter().map(|c| c[f].clone()).collect::<Vec<_>>()))
+        .map(|f| {
+            inkgraph_register::picture::strip(
+                &columns.iter().map(|c| c[f].clone()).collect::<Vec<_>>(),
+            )
+        })
         .collect();
     let w = rows.iter().map(|r| r.width).max().unwrap_or(1);
     let h: usize = rows.iter().map(|r| r.height + 4).sum::<usize>().max(1);

@@ -25,7 +25,10 @@ struct Entry {
     textured: Option<String>,
 }
 
-fn read_png(path: &Path, limits: &inkgraph_graph::node::Limits) -> Result<inkgraph_raster::Raster, NodeError> {
+fn read_png(
+    path: &Path,
+    limits: &inkgraph_graph::node::Limits,
+) -> Result<inkgraph_raster::Raster, NodeError> {
     let img = crate::io::image_file::read_image(path, limits)?;
     Ok(grey(&crate::convert::raster_from_image(&img)))
 }

@@ -37,7 +37,9 @@ const CITE_SYNTH: &str = "Dvorožňák et al. 2017 (thesis ch. 5 §5.2 matching,
 fn kernel_err(e: inkgraph_rigid::RigidError) -> NodeError {
     use inkgraph_rigid::RigidError as E;
     match &e {
-        E::Parse(_) | E::Invalid { .. } | E::NonConvex { .. } | E::Overlap { .. } => NodeError::param("scene", e),
+        E::Parse(_) | E::Invalid { .. } | E::NonConvex { .. } | E::Overlap { .. } => {
+            NodeError::param("scene", e)
+        }
         E::Exemplar { .. } => NodeError::input("pairs", e),
         E::Register { .. } => NodeError::other(e.to_string()),
     }
@@ -46,7 +48,10 @@ fn kernel_err(e: inkgraph_rigid::RigidError) -> NodeError {
 /// One-channel rasters as an 8-bit frame sequence.
 fn write_frames(ctx: &RunCtx, frames: &[Raster]) -> Result<FrameSeq, NodeError> {
     let (w, h) = frames.first().map_or((1, 1), |f| (f.width, f.height));
-    let mut out = FrameSeqWriter::new(ctx.blobs.clone(), SeqShape::new(w as u32, h as u32, 1, Depth::U8));
+    let mut out = FrameSeqWriter::new(
+        ctx.blobs.clone(),
+        SeqShape::new(w as u32, h as u32, 1, Depth::U8),
+    );
     for f in frames {
         out.push(&to_u8(f))?;
     }
@@ -55,7 +60,15 @@ fn write_frames(ctx: &RunCtx, frames: &[Raster]) -> Result<FrameSeq, NodeError> 
 
 /// A raster as an 8-bit image.
 fn to_u8(r: &Raster) -> Image {
-    Image::from_u8(r.width as u32, r.height as u32, r.channels as u8, r.data.iter().map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8).collect())
+    Image::from_u8(
+        r.width as u32,
+        r.height as u32,
+        r.channels as u8,
+        r.data
+            .iter()
+            .map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8)
+            .collect(),
+    )
 }
 
 /// Every frame of a sequence as one grey raster.
@@ -64,7 +77,9 @@ fn read_frames(seq: &FrameSeq, port: &str) -> Result<Vec<Raster>, NodeError> {
     (0..seq.len)
         .map(|i| {
             let img = r.frame(i).map_err(|e| NodeError::input(port, e))?;
-            Ok(inkgraph_rigid::analysis::grey(&crate::convert::raster_from_image(&img)))
+            Ok(inkgraph_rigid::analysis::grey(
+                &crate::convert::raster_from_image(&img),
+            ))
         })
         .collect()
 }
@@ -72,7 +87,12 @@ fn read_frames(seq: &FrameSeq, port: &str) -> Result<Vec<Raster>, NodeError> {
 pub fn register(reg: &mut Registry) {
     reg.register_type(TRAJECTORY.0, "A rigid-body simulation: the scene, per-frame centroid, velocity, trajectory direction δ, rotation α and angle of every body, and the contact events (thesis ch. 5 §4).", values::decode_trajectory, None);
     reg.register_type(PAIRS.0, "Style pairs: source simulations and drawn exemplar frames, each naming its source, frame and body (thesis ch. 5 §3).", values::decode_pairs, None);
-    reg.register_type(ANALYSIS.0, "Style pairs with one quadratic deformation D per exemplar (thesis ch. 5 §5.1).", values::decode_analysis, None);
+    reg.register_type(
+        ANALYSIS.0,
+        "Style pairs with one quadratic deformation D per exemplar (thesis ch. 5 §5.1).",
+        values::decode_analysis,
+        None,
+    );
     reg.register(simulate::simulate::Node)
         .register(style::generate_style::Node)
         .register(load::load_exemplars::Node)

@@ -71,7 +71,9 @@ fn put_pairs(w: &mut Writer, p: &StylePairs) {
     p.sources.iter().for_each(|t| put_traj(w, t));
     w.u64(p.drawn.len() as u64);
     for d in &p.drawn {
-        [d.source, d.frame, d.body].iter().for_each(|&x| w.u64(x as u64));
+        [d.source, d.frame, d.body]
+            .iter()
+            .for_each(|&x| w.u64(x as u64));
         put_raster(w, &d.image);
         w.u8(d.textured.is_some() as u8);
         if let Some(t) = &d.textured {
@@ -91,8 +93,18 @@ fn get_pairs(r: &mut Reader<'_>) -> Result<StylePairs, DecodeError> {
             return Err(bad("exemplar names a missing source"));
         }
         let image = get_raster(r)?;
-        let textured = if r.u8()? == 1 { Some(get_raster(r)?) } else { None };
-        drawn.push(Drawn { source, frame, body, image, textured });
+        let textured = if r.u8()? == 1 {
+            Some(get_raster(r)?)
+        } else {
+            None
+        };
+        drawn.push(Drawn {
+            source,
+            frame,
+            body,
+            image,
+            textured,
+        });
     }
     Ok(StylePairs { sources, drawn })
 }
@@ -131,20 +143,36 @@ macro_rules! custom {
 }
 
 fn pairs_size(p: &StylePairs) -> usize {
-    p.drawn.iter().map(|d| 4 * d.image.data.len()).sum::<usize>() + 4096 * p.sources.len()
+    p.drawn
+        .iter()
+        .map(|d| 4 * d.image.data.len())
+        .sum::<usize>()
+        + 4096 * p.sources.len()
 }
 
-custom!(RigidTrajectory, TRAJECTORY, |s, w| { put_traj(w, &s.0) }, 64 * s.0.frames() * s.0.bodies().max(1));
+custom!(
+    RigidTrajectory,
+    TRAJECTORY,
+    |s, w| { put_traj(w, &s.0) },
+    64 * s.0.frames() * s.0.bodies().max(1)
+);
 custom!(StylePairs, PAIRS, |s, w| { put_pairs(w, s) }, pairs_size(s));
-custom!(RigidAnalysis, ANALYSIS, |s, w| {
-    put_pairs(w, &s.pairs);
-    w.u64(s.analysed.len() as u64);
-    for a in &s.analysed {
-        [a.source, a.frame, a.body].iter().for_each(|&x| w.u64(x as u64));
-        put_q(w, &a.d_pix);
-        put_q(w, &a.d);
-    }
-}, pairs_size(&s.pairs) + 224 * s.analysed.len());
+custom!(
+    RigidAnalysis,
+    ANALYSIS,
+    |s, w| {
+        put_pairs(w, &s.pairs);
+        w.u64(s.analysed.len() as u64);
+        for a in &s.analysed {
+            [a.source, a.frame, a.body]
+                .iter()
+                .for_each(|&x| w.u64(x as u64));
+            put_q(w, &a.d_pix);
+            put_q(w, &a.d);
+        }
+    },
+    pairs_size(&s.pairs) + 224 * s.analysed.len()
+);
 
 pub fn decode_trajectory(r: &mut Reader<'_>) -> Result<Arc<dyn CustomValue>, DecodeError> {
     Ok(Arc::new(RigidTrajectory(get_traj(r)?)))
@@ -160,7 +188,13 @@ pub fn decode_analysis(r: &mut Reader<'_>) -> Result<Arc<dyn CustomValue>, Decod
     let mut analysed = Vec::with_capacity(n);
     for _ in 0..n {
         let (source, frame, body) = (r.u64()? as usize, r.u64()? as usize, r.u64()? as usize);
-        analysed.push(Analysed { source, frame, body, d_pix: get_q(r)?, d: get_q(r)? });
+        analysed.push(Analysed {
+            source,
+            frame,
+            body,
+            d_pix: get_q(r)?,
+            d: get_q(r)?,
+        });
     }
     if analysed.len() != pairs.drawn.len() {
         return Err(bad("one analysis per exemplar"));
