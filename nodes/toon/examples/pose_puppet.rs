@@ -2,6 +2,10 @@
 //! only) and writes a strip of frames: `cargo run --release -p inkgraph-toon --example
 //! pose_puppet -- CLIP.bvh JOINT_MAP.ron PUPPET_DIR OUT.png [FRAMES...]`.
 
+#[path = "../tests/common/mod.rs"]
+mod common;
+use common::load;
+
 use inkgraph_raster::Raster;
 use inkgraph_toon::bvh::{parse, BvhLimits};
 use inkgraph_toon::charcfg::read_skeleton;
@@ -11,26 +15,6 @@ use inkgraph_toon::pose2::{retarget_onto, Pose2};
 use inkgraph_toon::puppet::{mesh_layer, rest_skeleton, Puppet, PuppetSpec};
 use inkgraph_toon::rig::Motion2;
 use inkgraph_toon::rig::{bind, bone_lengths_3d, project, Camera, JointMap, View};
-
-fn load(path: &std::path::Path, channels: usize) -> Raster {
-    let img = image::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let (w, h) = (img.width() as usize, img.height() as usize);
-    let data: Vec<f32> = match channels {
-        1 => img
-            .to_luma8()
-            .into_raw()
-            .into_iter()
-            .map(|v| v as f32 / 255.0)
-            .collect(),
-        _ => img
-            .to_rgba8()
-            .into_raw()
-            .into_iter()
-            .map(|v| v as f32 / 255.0)
-            .collect(),
-    };
-    Raster::from_data("image", w, h, channels, data).unwrap()
-}
 
 fn main() {
     run(false);

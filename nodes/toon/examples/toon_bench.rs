@@ -13,39 +13,12 @@ use inkgraph_toon::analysis::analyse_frame;
 use inkgraph_toon::appearance::{synthesize, AppearanceParams};
 use inkgraph_toon::exemplar::{draw_frame, stylize, Style};
 use inkgraph_toon::pose2::Pose2;
-use inkgraph_toon::rig::Motion2;
 use inkgraph_toon::search::{search, vote};
 use inkgraph_toon::synthesis::{tuple, Ladder, Synthesizer};
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
     v[v.len() / 2]
-}
-
-fn clip(p: &inkgraph_toon::puppet::Puppet, n: usize, amp: f64, phase: f64) -> Motion2 {
-    let rest = Pose2::from_positions(&p.skeleton, &p.rest_joints);
-    let frames = (0..n)
-        .map(|f| {
-            let t = f as f64 / 12.0 * std::f64::consts::TAU + phase;
-            let mut q = rest.clone();
-            for (j, name) in p.skeleton.names.iter().enumerate() {
-                let a = match name.as_str() {
-                    "left_elbow" | "left_hand" => 0.35,
-                    "right_elbow" => -0.35,
-                    "left_knee" => 0.25,
-                    "right_knee" => -0.25,
-                    _ => 0.0,
-                };
-                q.angle[j] += amp * a * t.sin();
-            }
-            q.positions(&p.skeleton)
-        })
-        .collect();
-    Motion2 {
-        skeleton: p.skeleton.clone(),
-        fps: 24.0,
-        frames,
-    }
 }
 
 #[allow(clippy::needless_range_loop)]
@@ -65,7 +38,7 @@ fn main() {
         squash: 0.0,
         ..Style::default()
     };
-    let so = clip(&p, n, 1.0, 0.0);
+    let so = common::swing(&p, n, 1.0, 0.0);
     let sp = stylize(&so, &style, None).unwrap();
     let (mut ta, mut tt, mut tuples, mut shown) = (vec![], vec![], vec![], vec![]);
     for f in 0..n {
@@ -93,7 +66,7 @@ fn main() {
     let t0 = Instant::now();
     let synth = Synthesizer::new(&p, &tuples).unwrap();
     let setup = t0.elapsed().as_secs_f64();
-    let to = clip(&p, n, 0.8, 1.1);
+    let to = common::swing(&p, n, 0.8, 1.1);
     let votes = vote(
         &search(&so, &to, 4)
             .unwrap()

@@ -17,6 +17,7 @@ use inkgraph_toon::analysis::analyse_frame;
 use inkgraph_toon::appearance::{over_white, synthesize, AppearanceParams};
 use inkgraph_toon::bvh::{parse, BvhLimits};
 use inkgraph_toon::exemplar::{draw_frame, stylize, Style};
+use inkgraph_toon::metrics::{joint_rms, silhouette_iou};
 use inkgraph_toon::motion::Motion3;
 use inkgraph_toon::pose2::{retarget_onto, Pose2};
 use inkgraph_toon::puppet::Puppet;
@@ -56,22 +57,7 @@ fn onto(p: &Puppet, m: &Motion3, cam: &Camera, map: (&JointMap, &str)) -> Motion
     }
 }
 
-fn iou(a: &[u8], b: &[u8]) -> f64 {
-    let (i, u) = a.iter().zip(b).fold((0, 0), |(i, u), (&x, &y)| {
-        (i + (x > 0 && y > 0) as usize, u + (x > 0 || y > 0) as usize)
-    });
-    i as f64 / u as f64
-}
-
-fn rms(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
-    (a.iter()
-        .zip(b)
-        .map(|(p, q)| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2))
-        .sum::<f64>()
-        / a.len() as f64)
-        .sqrt()
-}
-
+#[allow(clippy::needless_range_loop)]
 fn main() {
     let a: Vec<String> = std::env::args().collect();
     let (dir, pdir, out) = (std::path::Path::new(&a[1]), &a[2], &a[3]);
@@ -132,7 +118,10 @@ fn main() {
         )
         .unwrap();
         let truth = sp[f].positions(&p.skeleton);
-        analysis_err.push((rms(&an.joints, &truth), rms(&so.frames[f], &truth)));
+        analysis_err.push((
+            joint_rms(&an.joints, &truth),
+            joint_rms(&so.frames[f], &truth),
+        ));
         tuples.push(tuple(&p, &ex.rgba, &ex.labels, &an, &texture, &masks).unwrap());
         shown.push(ex);
     }
@@ -173,7 +162,7 @@ fn main() {
         }
     };
     let unstyled: f64 = (0..n_tgt)
-        .map(|k| rms(&to.frames[k], &truth[k].positions(&p.skeleton)))
+        .map(|k| joint_rms(&to.frames[k], &truth[k].positions(&p.skeleton)))
         .sum::<f64>()
         / n_tgt as f64;
     for k in 0..n_tgt {
@@ -187,8 +176,8 @@ fn main() {
             let o = synth
                 .frame(&target, &votes[k], rung, &texture, &masks)
                 .unwrap();
-            sums[s].0 += rms(&o.joints, &tj) / n_tgt as f64;
-            sums[s].1 += iou(&o.rendered.labels, &tr.labels) / n_tgt as f64;
+            sums[s].0 += joint_rms(&o.joints, &tj) / n_tgt as f64;
+            sums[s].1 += silhouette_iou(&o.rendered.labels, &tr.labels) / n_tgt as f64;
             if let Some(c) = col {
                 match rung {
                     Ladder::Skeleton => put(&o.rendered.rgba, c, 0),

@@ -10,6 +10,7 @@
 //! | [`appearance`] | StyLit with G_seg (2) and G_app (1, joint-bilateral smoothed) | ToonSynth §3.2, §4; Fišer et al. 2016 |
 //! | [`bvh`] | BVH parser with `line:col` errors | Biovision hierarchy format |
 //! | [`exemplar`] | the artist model with ground truth: stylized poses, wobble, boiling texture | ToonSynth §3 inputs |
+//! | [`metrics`] | silhouette IoU, joint RMS error | issue 16 metrics |
 //! | [`motion`] | 3D skeleton, forward kinematics, resampling (slerp) | ToonSynth §3, §4 (slow motion) |
 //! | [`residual`] | P_r: per-layer dense registration of the template onto the rectified frame | ToonSynth §3.1; Glocker et al. 2008 |
 //! | [`rig`] | joint maps, topology checks, orthographic cameras, 2D motions | ToonSynth §3.2 |
@@ -26,6 +27,7 @@ pub mod bvh;
 pub mod charcfg;
 mod error;
 pub mod exemplar;
+pub mod metrics;
 pub mod motion;
 pub mod pose2;
 pub mod puppet;

@@ -6,6 +6,7 @@ mod common;
 use inkgraph_register::arap::ArapParams;
 use inkgraph_toon::analysis::analyse_frame;
 use inkgraph_toon::exemplar::{draw_frame, stylize, Style};
+use inkgraph_toon::metrics::joint_rms;
 use inkgraph_toon::pose2::Pose2;
 use inkgraph_toon::rig::Motion2;
 
@@ -35,15 +36,6 @@ fn swing_clip(p: &inkgraph_toon::puppet::Puppet, n: usize) -> Motion2 {
     }
 }
 
-fn rms(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
-    (a.iter()
-        .zip(b)
-        .map(|(p, q)| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2))
-        .sum::<f64>()
-        / a.len() as f64)
-        .sqrt()
-}
-
 #[test]
 fn the_stylized_pose_is_recovered_within_3_px() {
     let (p, texture, masks) = common::puppet("char2");
@@ -67,7 +59,10 @@ fn the_stylized_pose_is_recovered_within_3_px() {
         )
         .unwrap();
         let truth = sp[f].positions(&p.skeleton);
-        let (before, after) = (rms(&so.frames[f], &truth), rms(&a.joints, &truth));
+        let (before, after) = (
+            joint_rms(&so.frames[f], &truth),
+            joint_rms(&a.joints, &truth),
+        );
         eprintln!("frame {f}: joint RMS error S_o {before:.2} px, analysed S_p {after:.2} px");
         assert!(
             before > 4.0,

@@ -41,6 +41,7 @@ fn detail(img: &Raster, labels: &[u8]) -> f64 {
 }
 
 #[test]
+#[allow(clippy::needless_range_loop)]
 fn stylit_restores_the_detail_that_blending_smooths_away() {
     let (p, texture, masks) = common::puppet("char2");
     let style = Style {

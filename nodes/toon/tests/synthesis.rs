@@ -8,56 +8,10 @@ mod common;
 use inkgraph_register::arap::ArapParams;
 use inkgraph_toon::analysis::analyse_frame;
 use inkgraph_toon::exemplar::{draw_frame, stylize, Style};
+use inkgraph_toon::metrics::{joint_rms, silhouette_iou};
 use inkgraph_toon::pose2::Pose2;
-use inkgraph_toon::puppet::Puppet;
-use inkgraph_toon::rig::Motion2;
 use inkgraph_toon::search::{search, vote};
 use inkgraph_toon::synthesis::{tuple, Ladder, Synthesizer};
-
-/// Limbs swinging from the rest pose: `amp` scales the swing, `phase` shifts it.
-fn clip(p: &Puppet, n: usize, amp: f64, phase: f64) -> Motion2 {
-    let rest = Pose2::from_positions(&p.skeleton, &p.rest_joints);
-    let frames = (0..n)
-        .map(|f| {
-            let t = f as f64 / 12.0 * std::f64::consts::TAU + phase;
-            let mut q = rest.clone();
-            for (j, name) in p.skeleton.names.iter().enumerate() {
-                let a = match name.as_str() {
-                    "left_elbow" => 0.35,
-                    "right_elbow" => -0.35,
-                    "left_knee" => 0.25,
-                    "right_knee" => -0.25,
-                    "left_hand" | "right_hand" => 0.2,
-                    _ => 0.0,
-                };
-                q.angle[j] += amp * a * t.sin();
-            }
-            q.root[0] += 2.0 * t.sin();
-            q.positions(&p.skeleton)
-        })
-        .collect();
-    Motion2 {
-        skeleton: p.skeleton.clone(),
-        fps: 24.0,
-        frames,
-    }
-}
-
-fn iou(a: &[u8], b: &[u8]) -> f64 {
-    let (i, u) = a.iter().zip(b).fold((0, 0), |(i, u), (&x, &y)| {
-        (i + (x > 0 && y > 0) as usize, u + (x > 0 || y > 0) as usize)
-    });
-    i as f64 / u as f64
-}
-
-fn rms(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
-    (a.iter()
-        .zip(b)
-        .map(|(p, q)| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2))
-        .sum::<f64>()
-        / a.len() as f64)
-        .sqrt()
-}
 
 #[test]
 fn a_new_motion_is_synthesized_in_the_exemplars_style() {
@@ -66,7 +20,7 @@ fn a_new_motion_is_synthesized_in_the_exemplars_style() {
         squash: 0.0,
         ..Style::default()
     };
-    let so = clip(&p, 12, 1.0, 0.0);
+    let so = common::swing(&p, 12, 1.0, 0.0);
     let reference = Pose2::from_positions(&p.skeleton, &p.rest_joints);
     let sp = stylize(&so, &style, Some(&reference)).unwrap();
     let tuples: Vec<_> = (0..so.frames.len())
@@ -90,7 +44,7 @@ fn a_new_motion_is_synthesized_in_the_exemplars_style() {
         .collect();
     let synth = Synthesizer::new(&p, &tuples).unwrap();
     // The target: a smaller, later swing, stylized by the same artist model (the truth).
-    let to = clip(&p, 10, 0.8, 1.1);
+    let to = common::swing(&p, 10, 0.8, 1.1);
     let truth_poses = stylize(&to, &style, Some(&reference)).unwrap();
     let matches: Vec<usize> = search(&so, &to, 4)
         .unwrap()
@@ -105,7 +59,7 @@ fn a_new_motion_is_synthesized_in_the_exemplars_style() {
             .rendered;
         let target = Pose2::from_positions(&p.skeleton, &to.frames[k]);
         let tj = truth_poses[k].positions(&p.skeleton);
-        let unstyled = rms(&to.frames[k], &tj);
+        let unstyled = joint_rms(&to.frames[k], &tj);
         for (s, ladder) in [
             Ladder::Skeleton,
             Ladder::Arap,
@@ -119,8 +73,8 @@ fn a_new_motion_is_synthesized_in_the_exemplars_style() {
                 .frame(&target, &votes[k], ladder, &texture, &masks)
                 .unwrap();
             let (e, o) = (
-                rms(&out.joints, &tj),
-                iou(&out.rendered.labels, &truth.labels),
+                joint_rms(&out.joints, &tj),
+                silhouette_iou(&out.rendered.labels, &truth.labels),
             );
             eprintln!("target frame {k} {ladder:?}: joint RMS {e:.2} px (unstylized {unstyled:.2}), silhouette IoU {o:.4}");
             sums[s].0 += e / 3.0;
@@ -145,7 +99,7 @@ fn a_source_frame_is_reproduced_from_its_own_tuple() {
         wobble: 0.5,
         ..Style::default()
     };
-    let so = clip(&p, 12, 1.0, 0.0);
+    let so = common::swing(&p, 12, 1.0, 0.0);
     let reference = Pose2::from_positions(&p.skeleton, &p.rest_joints);
     let sp = stylize(&so, &style, Some(&reference)).unwrap();
     let f = 3;
@@ -170,7 +124,7 @@ fn a_source_frame_is_reproduced_from_its_own_tuple() {
         let out = synth
             .frame(&so_pose, &[(0, 1.0)], ladder, &texture, &masks)
             .unwrap();
-        let o = iou(&out.rendered.labels, &ex.labels);
+        let o = silhouette_iou(&out.rendered.labels, &ex.labels);
         eprintln!("{ladder:?}: IoU with the exemplar {o:.4}");
         last = o;
     }

@@ -3,8 +3,9 @@
 
 use inkgraph_raster::Raster;
 use inkgraph_toon::charcfg::read_skeleton;
+use inkgraph_toon::pose2::Pose2;
 use inkgraph_toon::puppet::{mesh_layer, rest_skeleton, Puppet, PuppetSpec};
-use inkgraph_toon::rig::JointMap;
+use inkgraph_toon::rig::{JointMap, Motion2};
 
 pub fn data(rel: &str) -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -72,4 +73,33 @@ pub fn puppet(name: &str) -> (Puppet, Raster, Vec<Raster>) {
         .map(|l| masks[spec.layers.iter().position(|s| s.name == l.name).unwrap()].clone())
         .collect();
     (p, texture, order)
+}
+
+/// Limbs swinging from the rest pose: `amp` scales the swing, `phase` shifts it.
+pub fn swing(p: &Puppet, n: usize, amp: f64, phase: f64) -> Motion2 {
+    let rest = Pose2::from_positions(&p.skeleton, &p.rest_joints);
+    let frames = (0..n)
+        .map(|f| {
+            let t = f as f64 / 12.0 * std::f64::consts::TAU + phase;
+            let mut q = rest.clone();
+            for (j, name) in p.skeleton.names.iter().enumerate() {
+                let a = match name.as_str() {
+                    "left_elbow" => 0.35,
+                    "right_elbow" => -0.35,
+                    "left_knee" => 0.25,
+                    "right_knee" => -0.25,
+                    "left_hand" | "right_hand" => 0.2,
+                    _ => 0.0,
+                };
+                q.angle[j] += amp * a * t.sin();
+            }
+            q.root[0] += 2.0 * t.sin();
+            q.positions(&p.skeleton)
+        })
+        .collect();
+    Motion2 {
+        skeleton: p.skeleton.clone(),
+        fps: 24.0,
+        frames,
+    }
 }
