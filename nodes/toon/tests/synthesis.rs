@@ -89,7 +89,7 @@ fn a_new_motion_is_synthesized_in_the_exemplars_style() {
 
 /// A source frame synthesized from its own tuple alone reproduces its exemplar, and the
 /// ARAP shapes P_d reproduce it better than the skeleton alone. (The residual step P_r is
-/// measured but not asserted: on this case it lowers the IoU, 0.987 → 0.968; see the
+/// measured but not asserted: on this case it lowers the IoU, 0.990 → 0.985; see the
 /// crate README.)
 #[test]
 fn a_source_frame_is_reproduced_from_its_own_tuple() {
