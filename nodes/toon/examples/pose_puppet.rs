@@ -4,15 +4,13 @@
 
 #[path = "../tests/common/mod.rs"]
 mod common;
-use common::load;
 
 use inkgraph_raster::Raster;
 use inkgraph_toon::bvh::{parse, BvhLimits};
-use inkgraph_toon::charcfg::read_skeleton;
 use inkgraph_toon::exemplar::{draw_frame, stylize, Style};
 use inkgraph_toon::motion::Motion3;
 use inkgraph_toon::pose2::{retarget_onto, Pose2};
-use inkgraph_toon::puppet::{mesh_layer, rest_skeleton, Puppet, PuppetSpec};
+
 use inkgraph_toon::rig::Motion2;
 use inkgraph_toon::rig::{bind, bone_lengths_3d, project, Camera, JointMap, View};
 
@@ -36,43 +34,9 @@ pub fn run(styled: bool) {
     let mt = std::fs::read_to_string(map).unwrap();
     let jm = JointMap::parse(map, &mt).unwrap();
     let rig = bind(&jm, map, &mt, &m.skeleton).unwrap();
-    let spec = PuppetSpec::parse(
-        "puppet.ron",
-        &std::fs::read_to_string(dir.join("puppet.ron")).unwrap(),
-    )
-    .unwrap();
-    let drawn = read_skeleton(
-        "char_cfg.yaml",
-        &std::fs::read_to_string(dir.join(&spec.skeleton)).unwrap(),
-    )
-    .unwrap();
     let canon: Vec<String> = jm.joints.iter().map(|j| j.0.clone()).collect();
-    let (skel, joints) = rest_skeleton("char_cfg.yaml", &drawn, &canon).unwrap();
-    let texture = load(&dir.join(&spec.texture), 4);
-    let masks: Vec<Raster> = spec
-        .layers
-        .iter()
-        .map(|l| load(&dir.join(&l.mask), 1))
-        .collect();
-    let meshes = spec
-        .layers
-        .iter()
-        .zip(&masks)
-        .map(|(l, mk)| mesh_layer(&l.name, mk, spec.max_area).unwrap())
-        .collect();
-    let p = Puppet::build(
-        &spec,
-        skel.clone(),
-        joints.clone(),
-        meshes,
-        (texture.width, texture.height),
-    )
-    .unwrap();
-    let masks: Vec<Raster> = p
-        .layers
-        .iter()
-        .map(|l| masks[spec.layers.iter().position(|s| s.name == l.name).unwrap()].clone())
-        .collect();
+    let (p, texture, masks) = common::puppet_at(dir, &canon);
+    let (skel, joints) = (p.skeleton.clone(), p.rest_joints.clone());
     let (w, h) = (texture.width, texture.height);
     let cam = Camera::fit(View::Front, &[&m], w as f64, h as f64, 0.1).unwrap();
     let m2 = project(&m, &rig, &cam);

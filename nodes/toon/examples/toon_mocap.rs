@@ -12,8 +12,6 @@
 mod common;
 
 use inkgraph_raster::Raster;
-use inkgraph_register::arap::ArapParams;
-use inkgraph_toon::analysis::analyse_frame;
 use inkgraph_toon::appearance::{over_white, synthesize, AppearanceParams};
 use inkgraph_toon::bvh::{parse, BvhLimits};
 use inkgraph_toon::exemplar::{draw_frame, stylize, Style};
@@ -23,7 +21,7 @@ use inkgraph_toon::pose2::{retarget_onto, Pose2};
 use inkgraph_toon::puppet::Puppet;
 use inkgraph_toon::rig::{bind, bone_lengths_3d, project, Camera, JointMap, Motion2, View};
 use inkgraph_toon::search::{search, vote};
-use inkgraph_toon::synthesis::{tuple, Ladder, Synthesizer};
+use inkgraph_toon::synthesis::{Ladder, Synthesizer};
 
 fn motion(path: &std::path::Path) -> Motion3 {
     let text = std::fs::read_to_string(path).unwrap();
@@ -57,7 +55,6 @@ fn onto(p: &Puppet, m: &Motion3, cam: &Camera, map: (&JointMap, &str)) -> Motion
     }
 }
 
-#[allow(clippy::needless_range_loop)]
 fn main() {
     let a: Vec<String> = std::env::args().collect();
     let (dir, pdir, out) = (std::path::Path::new(&a[1]), &a[2], &a[3]);
@@ -102,27 +99,16 @@ fn main() {
         ..so
     };
     let (mut shown, mut tuples, mut analysis_err) = (vec![], vec![], vec![]);
-    for f in 0..n_src {
-        let ex = draw_frame(&p, &texture, &masks, &sp[f], f, &style)
-            .unwrap()
-            .rendered;
-        let pose = Pose2::from_positions(&p.skeleton, &so.frames[f]);
-        let an = analyse_frame(
-            &p,
-            &texture,
-            &masks,
-            &pose,
-            &ex.rgba,
-            &ex.labels,
-            &ArapParams::default(),
-        )
-        .unwrap();
+    for (f, (ex, an, t)) in common::analysed(&p, &texture, &masks, &so, &sp, 0..n_src, &style)
+        .into_iter()
+        .enumerate()
+    {
         let truth = sp[f].positions(&p.skeleton);
         analysis_err.push((
             joint_rms(&an.joints, &truth),
             joint_rms(&so.frames[f], &truth),
         ));
-        tuples.push(tuple(&p, &ex.rgba, &ex.labels, &an, &texture, &masks).unwrap());
+        tuples.push(t);
         shown.push(ex);
     }
     let synth = Synthesizer::new(&p, &tuples).unwrap();

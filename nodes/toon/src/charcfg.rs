@@ -13,7 +13,7 @@ pub struct DrawnJoint {
 }
 
 fn err(src: &str, line: usize, detail: impl Into<String>) -> ToonError {
-    ToonError::JointMap {
+    ToonError::Text {
         source_name: src.into(),
         line,
         col: 1,

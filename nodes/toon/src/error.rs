@@ -12,9 +12,10 @@ pub enum ToonError {
         col: usize,
         detail: String,
     },
-    /// A joint map does not parse, or names a joint the skeleton lacks.
+    /// A RON or YAML input (joint map, puppet, drawn skeleton) does not parse, or names a
+    /// joint the skeleton lacks.
     #[error("{source_name}:{line}:{col}: {detail}")]
-    JointMap {
+    Text {
         source_name: String,
         line: usize,
         col: usize,

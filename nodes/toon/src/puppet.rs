@@ -58,7 +58,7 @@ fn default_area() -> f64 {
 impl PuppetSpec {
     /// Parses a puppet file; `name` (the file) and `line:col` locate errors.
     pub fn parse(name: &str, text: &str) -> Result<PuppetSpec, ToonError> {
-        ron::from_str(text).map_err(|e| ToonError::JointMap {
+        ron::from_str(text).map_err(|e| ToonError::Text {
             source_name: name.into(),
             line: e.position.line,
             col: e.position.col,
@@ -348,7 +348,7 @@ pub fn rest_skeleton(
             }
         }
         if order.len() == before {
-            return Err(ToonError::JointMap {
+            return Err(ToonError::Text {
                 source_name: cfg_name.into(),
                 line: 1,
                 col: 1,

@@ -31,7 +31,7 @@ fn locate(text: &str, needle: &str) -> (usize, usize) {
 impl JointMap {
     /// Parses a joint map; `name` (the file) prefixes errors.
     pub fn parse(name: &str, text: &str) -> Result<JointMap, ToonError> {
-        let m: JointMap = ron::from_str(text).map_err(|e| ToonError::JointMap {
+        let m: JointMap = ron::from_str(text).map_err(|e| ToonError::Text {
             source_name: name.into(),
             line: e.position.line,
             col: e.position.col,
@@ -40,7 +40,7 @@ impl JointMap {
         for (i, (c, _)) in m.joints.iter().enumerate() {
             if m.joints[..i].iter().any(|(d, _)| d == c) {
                 let (line, col) = locate(text, &format!("\"{c}\""));
-                return Err(ToonError::JointMap {
+                return Err(ToonError::Text {
                     source_name: name.into(),
                     line,
                     col,
@@ -70,7 +70,7 @@ pub fn bind(
 ) -> Result<Rig, ToonError> {
     let err = |needle: &str, detail: String| {
         let (line, col) = locate(map_text, &format!("\"{needle}\""));
-        ToonError::JointMap {
+        ToonError::Text {
             source_name: map_name.into(),
             line,
             col,

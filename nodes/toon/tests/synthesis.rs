@@ -5,13 +5,11 @@
 
 mod common;
 
-use inkgraph_register::arap::ArapParams;
-use inkgraph_toon::analysis::analyse_frame;
 use inkgraph_toon::exemplar::{draw_frame, stylize, Style};
 use inkgraph_toon::metrics::{joint_rms, silhouette_iou};
 use inkgraph_toon::pose2::Pose2;
 use inkgraph_toon::search::{search, vote};
-use inkgraph_toon::synthesis::{tuple, Ladder, Synthesizer};
+use inkgraph_toon::synthesis::{Ladder, Synthesizer};
 
 #[test]
 fn a_new_motion_is_synthesized_in_the_exemplars_style() {
@@ -23,25 +21,11 @@ fn a_new_motion_is_synthesized_in_the_exemplars_style() {
     let so = common::swing(&p, 12, 1.0, 0.0);
     let reference = Pose2::from_positions(&p.skeleton, &p.rest_joints);
     let sp = stylize(&so, &style, Some(&reference)).unwrap();
-    let tuples: Vec<_> = (0..so.frames.len())
-        .map(|f| {
-            let ex = draw_frame(&p, &texture, &masks, &sp[f], f, &style)
-                .unwrap()
-                .rendered;
-            let so_pose = Pose2::from_positions(&p.skeleton, &so.frames[f]);
-            let a = analyse_frame(
-                &p,
-                &texture,
-                &masks,
-                &so_pose,
-                &ex.rgba,
-                &ex.labels,
-                &ArapParams::default(),
-            )
-            .unwrap();
-            tuple(&p, &ex.rgba, &ex.labels, &a, &texture, &masks).unwrap()
-        })
-        .collect();
+    let tuples: Vec<_> =
+        common::analysed(&p, &texture, &masks, &so, &sp, 0..so.frames.len(), &style)
+            .into_iter()
+            .map(|(_, _, t)| t)
+            .collect();
     let synth = Synthesizer::new(&p, &tuples).unwrap();
     // The target: a smaller, later swing, stylized by the same artist model (the truth).
     let to = common::swing(&p, 10, 0.8, 1.1);
@@ -103,32 +87,26 @@ fn a_source_frame_is_reproduced_from_its_own_tuple() {
     let reference = Pose2::from_positions(&p.skeleton, &p.rest_joints);
     let sp = stylize(&so, &style, Some(&reference)).unwrap();
     let f = 3;
-    let ex = draw_frame(&p, &texture, &masks, &sp[f], f, &style)
-        .unwrap()
-        .rendered;
+    let (ex, _, t) = common::analysed(&p, &texture, &masks, &so, &sp, [f], &style).remove(0);
     let so_pose = Pose2::from_positions(&p.skeleton, &so.frames[f]);
-    let a = analyse_frame(
-        &p,
-        &texture,
-        &masks,
-        &so_pose,
-        &ex.rgba,
-        &ex.labels,
-        &ArapParams::default(),
-    )
-    .unwrap();
-    let tuples = vec![tuple(&p, &ex.rgba, &ex.labels, &a, &texture, &masks).unwrap()];
+    let tuples = vec![t];
     let synth = Synthesizer::new(&p, &tuples).unwrap();
-    let mut last = 0.0;
+    let mut got = Vec::new();
     for ladder in [Ladder::Skeleton, Ladder::Arap, Ladder::Residual] {
         let out = synth
             .frame(&so_pose, &[(0, 1.0)], ladder, &texture, &masks)
             .unwrap();
         let o = silhouette_iou(&out.rendered.labels, &ex.labels);
         eprintln!("{ladder:?}: IoU with the exemplar {o:.4}");
-        last = o;
+        got.push(o);
     }
-    assert!(last > 0.95);
+    assert!(
+        got[1] > got[0] + 0.002,
+        "ARAP {:.4} against the skeleton {:.4}",
+        got[1],
+        got[0]
+    );
+    assert!(got[2] > 0.95);
 }
 
 /// The residual of a layer whose rectified colours are the template's moved by a known

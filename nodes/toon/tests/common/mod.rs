@@ -43,8 +43,14 @@ pub fn canonical() -> Vec<String> {
         .collect()
 }
 
+/// The shipped puppet `name` on the canonical topology of `cmu.ron`.
 pub fn puppet(name: &str) -> (Puppet, Raster, Vec<Raster>) {
-    let dir = data(name);
+    puppet_at(&data(name), &canonical())
+}
+
+/// The puppet of folder `dir` on the topology named by `canonical`: the puppet, its
+/// texture and its layer masks in the puppet's back-to-front order.
+pub fn puppet_at(dir: &std::path::Path, canonical: &[String]) -> (Puppet, Raster, Vec<Raster>) {
     let spec = PuppetSpec::parse(
         "puppet.ron",
         &std::fs::read_to_string(dir.join("puppet.ron")).unwrap(),
@@ -52,7 +58,7 @@ pub fn puppet(name: &str) -> (Puppet, Raster, Vec<Raster>) {
     .unwrap();
     let cfg = std::fs::read_to_string(dir.join(&spec.skeleton)).unwrap();
     let drawn = read_skeleton("char_cfg.yaml", &cfg).unwrap();
-    let (skel, joints) = rest_skeleton("char_cfg.yaml", &drawn, &canonical()).unwrap();
+    let (skel, joints) = rest_skeleton("char_cfg.yaml", &drawn, canonical).unwrap();
     let texture = load(&dir.join(&spec.texture), 4);
     let masks: Vec<Raster> = spec
         .layers
@@ -102,4 +108,39 @@ pub fn swing(p: &Puppet, n: usize, amp: f64, phase: f64) -> Motion2 {
         fps: 24.0,
         frames,
     }
+}
+
+/// Exemplar frames `frames` drawn by the artist model at the stylized poses `sp` over the
+/// source clip `so`, each analysed (layered ARAP from the skinned source pose) and made
+/// into its tuple.
+pub fn analysed(
+    p: &Puppet,
+    texture: &Raster,
+    masks: &[Raster],
+    so: &Motion2,
+    sp: &[Pose2],
+    frames: impl IntoIterator<Item = usize>,
+    style: &inkgraph_toon::exemplar::Style,
+) -> Vec<(
+    inkgraph_toon::render::Rendered,
+    inkgraph_toon::analysis::FrameAnalysis,
+    inkgraph_toon::synthesis::Tuple,
+)> {
+    frames
+        .into_iter()
+        .map(|f| {
+            let ex = inkgraph_toon::exemplar::draw_frame(p, texture, masks, &sp[f], f, style)
+                .unwrap()
+                .rendered;
+            let pose = Pose2::from_positions(&p.skeleton, &so.frames[f]);
+            let params = inkgraph_register::arap::ArapParams::default();
+            let a = inkgraph_toon::analysis::analyse_frame(
+                p, texture, masks, &pose, &ex.rgba, &ex.labels, &params,
+            )
+            .unwrap();
+            let t = inkgraph_toon::synthesis::tuple(p, &ex.rgba, &ex.labels, &a, texture, masks)
+                .unwrap();
+            (ex, a, t)
+        })
+        .collect()
 }
